@@ -68,13 +68,14 @@ const Pair& door() {
 
 core::Pipeline g_pipeline;
 core::DisparityMap g_map;
+core::StereoWorkspace g_ws;
 
 void BM_Stereo(benchmark::State& st, const Pair& (*pair)()) {
   const Pair& p = pair();
   const core::Params params;
   core::StereoStats s;
   for (auto _ : st) {
-    s = core::compute_disparity(p.left.data, p.right.data, params, &g_map);
+    s = core::compute_disparity(p.left.data, p.right.data, params, &g_ws, &g_map);
     benchmark::DoNotOptimize(g_map.value[0]);
   }
   st.counters["evaluated"] = s.evaluated;
@@ -86,7 +87,7 @@ void BM_Droplet(benchmark::State& st, const Pair& (*pair)()) {
   const core::Params params;
   static core::Droplet droplet;
   droplet.configure(params);
-  core::compute_disparity(p.left.data, p.right.data, params, &g_map);
+  core::compute_disparity(p.left.data, p.right.data, params, &g_ws, &g_map);
   for (auto _ : st) {
     proto::DropletOutput o = droplet.update(g_map);
     benchmark::DoNotOptimize(o);

@@ -85,7 +85,8 @@ int vision_stereo_command(const std::string& left_path, const std::string& right
   const auto right = load_gray(right_path, json);
   const core::Params params;
   auto map = std::make_unique<core::DisparityMap>();
-  const core::StereoStats stats = core::compute_disparity(left.data(), right.data(), params, map.get());
+  auto ws = std::make_unique<core::StereoWorkspace>();
+  const core::StereoStats stats = core::compute_disparity(left.data(), right.data(), params, ws.get(), map.get());
   if (!out.empty()) {
     cv::Mat disp(core::kHeight, core::kWidth, CV_16UC1);
     for (int y = 0; y < core::kHeight; ++y) {

@@ -15,6 +15,7 @@ namespace {
 using testing::Image;
 
 DisparityMap g_map;
+StereoWorkspace g_ws;
 Droplet g_droplet;
 
 // Droplet membership straight from its definition (droplet.h), independent of the table code:
@@ -36,7 +37,7 @@ double disparity_at(const Params& p, double Z) { return p.focal_px * p.baseline_
 proto::DropletOutput wall_frame(const testing::SmoothTexture& tex, const Params& p, double Z, bool fresh) {
   Image l, r;
   testing::render_pair(tex, disparity_at(p, Z), &l, &r);
-  compute_disparity(l.data(), r.data(), p, &g_map);
+  compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
   if (fresh) g_droplet.configure(p);
   return g_droplet.update(g_map);
 }
@@ -158,7 +159,7 @@ TEST(Droplet, LowTextureTriggers) {
   g_droplet.configure(p);
   Image blank;
   for (auto& v : blank.px) v = 120;
-  compute_disparity(blank.data(), blank.data(), p, &g_map);
+  compute_disparity(blank.data(), blank.data(), p, &g_ws, &g_map);
   const proto::DropletOutput o = g_droplet.update(g_map);
   EXPECT_EQ(o.phase, proto::DropletPhase::kAvoiding);
   EXPECT_EQ(o.low_texture, 1);
@@ -170,7 +171,7 @@ TEST(Droplet, LowTextureTriggers) {
   testing::render_pair(tex, disparity_at(p, 3.0), &l, &r);
   for (int y = 0; y < kHeight; ++y)
     for (int x = 64; x < kWidth; ++x) l.at(x, y) = r.at(x, y) = 120;
-  compute_disparity(l.data(), r.data(), p, &g_map);
+  compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
   const proto::DropletOutput half = g_droplet.update(g_map);
   EXPECT_EQ(half.low_texture, 1);
   EXPECT_LT(half.matches_right, p.min_side_matches);

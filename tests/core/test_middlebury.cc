@@ -13,6 +13,7 @@ namespace stereohil::core {
 namespace {
 
 DisparityMap g_map;
+StereoWorkspace g_ws;
 
 TEST(Middlebury, AloeDensityAndBadPixels) {
   const std::string dir = STEREOHIL_ALOE_DIR;
@@ -29,7 +30,7 @@ TEST(Middlebury, AloeDensityAndBadPixels) {
   ASSERT_EQ(left.rows, kHeight);
   ASSERT_TRUE(left.isContinuous() && right.isContinuous());
 
-  const StereoStats st = compute_disparity(left.data, right.data, Params{}, &g_map);
+  const StereoStats st = compute_disparity(left.data, right.data, Params{}, &g_ws, &g_map);
   int gt_pixels = 0, matched = 0, bad = 0;
   double abs_err = 0;
   for (int y = 0; y < kHeight; ++y) {

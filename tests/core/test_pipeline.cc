@@ -131,7 +131,8 @@ TEST(Pipeline, ResultMatchesStandAloneStages) {
   proto::Result r;
   g_pipeline.process(f.left[1].data(), f.right[1].data(), &r);
   static DisparityMap map;
-  const StereoStats st = compute_disparity(f.left[1].data(), f.right[1].data(), Params{}, &map);
+  static StereoWorkspace ws;
+  const StereoStats st = compute_disparity(f.left[1].data(), f.right[1].data(), Params{}, &ws, &map);
   EXPECT_EQ(st.matched, r.stereo_matched);
   EXPECT_EQ(st.evaluated, r.stereo_evaluated);
   EXPECT_EQ(0, std::memcmp(map.value, g_pipeline.disparity().value, sizeof map.value));

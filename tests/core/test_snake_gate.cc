@@ -207,8 +207,7 @@ TEST(SnakeGate, UniformDarkImageIsBoundedByThePixelTestBudget) {
   for (auto& v : im.px) v = 50;
   const Detection a = run(im);
   EXPECT_EQ(a.det.stats.budget_exhausted, 1);
-  EXPECT_GE(a.det.stats.pixel_tests, kMaxPixelTests);
-  EXPECT_LT(a.det.stats.pixel_tests, kMaxPixelTests + 20000);  // one search past the limit at most
+  EXPECT_EQ(a.det.stats.pixel_tests, kMaxPixelTests);  // a hard bound: the last search is cut short
   EXPECT_LT(a.det.stats.samples, 1000u);
   EXPECT_FALSE(a.det.door_found);
   const Detection b = run(im);
@@ -217,7 +216,7 @@ TEST(SnakeGate, UniformDarkImageIsBoundedByThePixelTestBudget) {
   // An ordinary door scene stays far below the budget.
   const Detection d = run(door_image());
   EXPECT_EQ(d.det.stats.budget_exhausted, 0);
-  EXPECT_LT(d.det.stats.pixel_tests, kMaxPixelTests / 10);
+  EXPECT_LT(d.det.stats.pixel_tests, kMaxPixelTests / 4);
 }
 
 TEST(SnakeGate, SameSeedSameGatesOtherSeedStillFindsDoor) {

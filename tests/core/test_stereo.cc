@@ -15,6 +15,7 @@ namespace {
 using testing::Image;
 
 DisparityMap g_map;  // 24 KiB: not on the test's stack
+StereoWorkspace g_ws;
 
 // Random per-pixel texture; right(x) = left(x + d) exactly (fresh noise where x + d leaves the image).
 void shifted_noise(std::uint32_t seed, int d, Image* left, Image* right) {
@@ -92,7 +93,7 @@ TEST(Stereo, IdenticalToPlainReferenceImplementation) {
     p.distinct_ratio_q8 = static_cast<std::uint16_t>(256 + 40 * t);
     p.gradient_threshold = static_cast<std::uint16_t>(10 + 3 * t);
     p.subpixel = static_cast<std::uint8_t>(t % 2);
-    compute_disparity(l.data(), r.data(), p, &g_map);
+    compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
     plain_disparity(l, r, p, &expect);
     for (std::size_t i = 0; i < kPixels; ++i) ASSERT_EQ(g_map.value[i], expect[i]) << "case " << t << " pixel " << i;
   }
@@ -105,7 +106,7 @@ TEST(Stereo, ExactIntegerDisparitiesOnShiftedNoise) {
       shifted_noise(100u + static_cast<std::uint32_t>(d), d, &l, &r);
       Params p;
       p.subpixel = static_cast<std::uint8_t>(subpixel);
-      const StereoStats st = compute_disparity(l.data(), r.data(), p, &g_map);
+      const StereoStats st = compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
       int wrong = 0, matched = 0;
       for (int y = 0; y < kHeight; ++y)
         for (int x = 0; x < kWidth; ++x) {
@@ -134,17 +135,17 @@ TEST(Stereo, BestCostZeroIsHandled) {
   Image l, r;
   shifted_noise(7, 0, &l, &r);
   Params p;
-  StereoStats st = compute_disparity(l.data(), l.data(), p, &g_map);
+  StereoStats st = compute_disparity(l.data(), l.data(), p, &g_ws, &g_map);
   EXPECT_GT(st.matched, 1000);
   for (std::size_t i = 0; i < kPixels; ++i) ASSERT_TRUE(g_map.value[i] == 0 || g_map.value[i] == 1);
   shifted_noise(8, 5, &l, &r);
-  st = compute_disparity(l.data(), r.data(), p, &g_map);
+  st = compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
   EXPECT_GT(st.matched, 1000);
   for (std::size_t i = 0; i < kPixels; ++i)
     ASSERT_TRUE(g_map.value[i] == 0 || g_map.value[i] == 5 * kDisparityScale) << i;
   // A non-zero min_disparity shifts the search window, not the stored value.
   p.min_disparity = 4;
-  st = compute_disparity(l.data(), r.data(), p, &g_map);
+  st = compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
   EXPECT_GT(st.matched, 1000);
   for (std::size_t i = 0; i < kPixels; ++i)
     ASSERT_TRUE(g_map.value[i] == 0 || g_map.value[i] == 5 * kDisparityScale) << i;
@@ -155,7 +156,7 @@ TEST(Stereo, SubPixelErrorBelowQuarterPixel) {
   for (double d : {4.25, 6.4, 9.5, 11.75, 15.1}) {
     Image l, r;
     testing::render_pair(tex, d, &l, &r);
-    const StereoStats st = compute_disparity(l.data(), r.data(), Params{}, &g_map);
+    const StereoStats st = compute_disparity(l.data(), r.data(), Params{}, &g_ws, &g_map);
     double sum = 0, worst = 0;
     int n = 0, over = 0;
     for (std::size_t i = 0; i < kPixels; ++i) {
@@ -180,7 +181,7 @@ TEST(Stereo, NoMatchWithoutTexture) {
   // Right half of both images flat: no gradient peaks there, so no evaluation and no match.
   for (int y = 0; y < kHeight; ++y)
     for (int x = 60; x < kWidth; ++x) l.at(x, y) = r.at(x, y) = 128;
-  const StereoStats st = compute_disparity(l.data(), r.data(), Params{}, &g_map);
+  const StereoStats st = compute_disparity(l.data(), r.data(), Params{}, &g_ws, &g_map);
   EXPECT_GT(st.matched, 300);
   for (int y = 0; y < kHeight; ++y)
     for (int x = 62; x < kWidth; ++x) ASSERT_EQ(g_map.at(x, y), 0) << x << "," << y;
@@ -188,7 +189,7 @@ TEST(Stereo, NoMatchWithoutTexture) {
   Image fl, fr;
   for (auto& v : fl.px) v = 90;
   for (auto& v : fr.px) v = 90;
-  const StereoStats flat = compute_disparity(fl.data(), fr.data(), Params{}, &g_map);
+  const StereoStats flat = compute_disparity(fl.data(), fr.data(), Params{}, &g_ws, &g_map);
   EXPECT_EQ(flat.evaluated, 0);
   EXPECT_EQ(flat.matched, 0);
 }
@@ -198,7 +199,7 @@ TEST(Stereo, MatchesOnlyAtLeftGradientPeaksInLeftFrame) {
   Image l, r;
   testing::render_pair(tex, 8.3, &l, &r);
   Params p;
-  const StereoStats st = compute_disparity(l.data(), r.data(), p, &g_map);
+  const StereoStats st = compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
   int peaks = 0;
   for (int y = kSadRadius; y < kHeight - kSadRadius; ++y)
     for (int x = kSadRadius; x < kWidth - kSadRadius; ++x) {
@@ -224,7 +225,7 @@ TEST(Stereo, RepetitiveTextureIsNotDistinct) {
       l.at(x, y) = (x % 6) < 3 ? 40 : 200;
       r.at(x, y) = ((x + 8) % 6) < 3 ? 40 : 200;
     }
-  const StereoStats st = compute_disparity(l.data(), r.data(), Params{}, &g_map);
+  const StereoStats st = compute_disparity(l.data(), r.data(), Params{}, &g_ws, &g_map);
   EXPECT_GT(st.evaluated, 1000);
   // Where the whole range fits (x >= 21) the period is always inside it: nothing is distinct.
   // Nearer the left border the clipped range holds a single period, so a unique minimum exists.
@@ -242,8 +243,8 @@ TEST(Stereo, DistinctRatioIsApplied) {
   loose.distinct_ratio_q8 = 256;
   Params strict;
   strict.distinct_ratio_q8 = 1024;
-  const StereoStats a = compute_disparity(l.data(), r.data(), loose, &g_map);
-  const StereoStats b = compute_disparity(l.data(), r.data(), strict, &g_map);
+  const StereoStats a = compute_disparity(l.data(), r.data(), loose, &g_ws, &g_map);
+  const StereoStats b = compute_disparity(l.data(), r.data(), strict, &g_ws, &g_map);
   EXPECT_EQ(a.evaluated, b.evaluated);
   EXPECT_GT(a.matched, b.matched);
 }

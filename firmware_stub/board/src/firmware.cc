@@ -20,7 +20,7 @@ namespace {
 
 // Placement (see ld/sections.ld and README.md for the budget):
 //   SRAM, DMA-reachable: the two frame slots (the camera DMA's targets on the real board);
-//   SRAM: the core (disparity map + droplet table, ~49 KiB), which does not fit CCM next to the
+//   SRAM: the core (disparity map, stereo workspace, droplet table: ~43 KiB), which does not fit CCM next to the
 //         decode buffer and the stack;
 //   CCM:  the protocol decode buffer (filled by the CPU's COBS decoder, never by DMA), the
 //         endpoint object and the stack.

@@ -36,7 +36,7 @@ void Pipeline::process(const std::uint8_t* left, const std::uint8_t* right, prot
   if (!configured_) (void)configure(Params{});
 
   const std::uint64_t t0 = board_clock_now();
-  const StereoStats st = compute_disparity(left, right, params_, &disparity_);
+  const StereoStats st = compute_disparity(left, right, params_, &stereo_ws_, &disparity_);
   const std::uint64_t t1 = board_clock_now();
   const proto::DropletOutput drop = droplet_.update(disparity_);
   const std::uint64_t t2 = board_clock_now();
@@ -69,6 +69,7 @@ MemoryReport memory_report() {
   MemoryReport m;
   m.pipeline_total = sizeof(Pipeline);
   m.disparity_map = sizeof(DisparityMap);
+  m.stereo_workspace = sizeof(StereoWorkspace);
   m.droplet_table = sizeof(DropletTable);
   m.droplet_state = sizeof(Droplet) - sizeof(DropletTable);
   m.controller = sizeof(Controller);

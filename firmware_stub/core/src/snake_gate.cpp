@@ -24,7 +24,7 @@ enum Dir : std::uint8_t { kUp = 0, kDown = 1, kLeft = 2, kRight = 3 };
 constexpr std::int8_t kUpOffsets[8][2] = {{0, -1}, {0, -2}, {1, -1}, {-1, -1},
                                           {1, -2}, {-1, -2}, {2, -2}, {-2, -2}};
 
-inline Pt step(Dir d, int i) {
+constexpr Pt step(Dir d, int i) {
   const int dx = kUpOffsets[i][0];
   const int dy = kUpOffsets[i][1];
   switch (d) {
@@ -36,34 +36,50 @@ inline Pt step(Dir d, int i) {
   return {0, 0};
 }
 
+// The snake's inner loop reads its neighbour offsets from a table rather than mapping them per
+// test: the detector's work is dominated by these tests.
+struct StepTable {
+  Pt d[4][8];
+};
+constexpr StepTable make_steps() {
+  StepTable t{};
+  for (int dir = 0; dir < 4; ++dir)
+    for (int i = 0; i < 8; ++i) t.d[dir][i] = step(static_cast<Dir>(dir), i);
+  return t;
+}
+constexpr StepTable kSteps = make_steps();
+
 struct Ctx {
   const std::uint8_t* img;
   std::uint8_t lo;
   std::uint8_t hi;
   int min_side;
   mutable std::uint32_t tests = 0;  // pixel tests so far: the detector's work measure
+  // Tests allowed; once they are used up every test fails, so a search that is under way ends
+  // within a few steps (its fitness is then 0 and nothing is kept): a hard bound, not a check
+  // between samples that one long search could overrun.
+  std::uint32_t budget = 0xFFFFFFFFu;
 
   bool in(int x, int y) const {
+    if (tests >= budget) return false;
     ++tests;
-    if (x < 0 || x >= kWidth || y < 0 || y >= kHeight) return false;
-    const std::uint8_t v = img[y * kWidth + x];
-    return v >= lo && v <= hi;
+    if (static_cast<unsigned>(x) >= static_cast<unsigned>(kWidth) ||
+        static_cast<unsigned>(y) >= static_cast<unsigned>(kHeight)) {
+      return false;
+    }
+    // lo <= hi (validated): one unsigned compare tests both bounds.
+    return static_cast<unsigned>(img[y * kWidth + x] - lo) <= static_cast<unsigned>(hi - lo);
   }
 };
 
 Pt snake(const Ctx& c, Pt p, Dir d) {
+  const Pt* const o = kSteps.d[d];
   for (;;) {
-    bool moved = false;
-    for (int i = 0; i < 8; ++i) {
-      const Pt o = step(d, i);
-      if (c.in(p.x + o.x, p.y + o.y)) {
-        p.x += o.x;
-        p.y += o.y;
-        moved = true;
-        break;
-      }
-    }
-    if (!moved) return p;
+    int i = 0;
+    while (i < 8 && !c.in(p.x + o[i].x, p.y + o[i].y)) ++i;
+    if (i == 8) return p;
+    p.x += o[i].x;
+    p.y += o[i].y;
   }
 }
 
@@ -264,6 +280,28 @@ Quad rect_quad(const Rect& r, float grow) {
   return q;
 }
 
+// Bounding box of a skip quad: most samples fall outside every kept gate's box, which is four
+// compares instead of the four cross products of point_in_quad. A point outside the box is
+// outside the convex quad, so the box only short-cuts the exact test.
+struct Box {
+  float x0, x1, y0, y1;
+  bool contains(float x, float y) const { return x >= x0 && x <= x1 && y >= y0 && y <= y1; }
+};
+inline float min4(float a, float b, float c, float d) {
+  const float ab = a < b ? a : b;
+  const float cd = c < d ? c : d;
+  return ab < cd ? ab : cd;
+}
+inline float max4(float a, float b, float c, float d) {
+  const float ab = a > b ? a : b;
+  const float cd = c > d ? c : d;
+  return ab > cd ? ab : cd;
+}
+Box box_of(const Quad& q) {
+  return Box{min4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x), max4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x),
+             min4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y), max4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y)};
+}
+
 inline bool in_at(const Ctx& c, PointF p) {
   return c.in(round_to_int(p.x), round_to_int(p.y));
 }
@@ -442,11 +480,12 @@ int door_filter(const std::uint8_t* image, const Params& params, const proto::Ga
 GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift32& rng,
                            proto::Gate* gates, std::size_t max_gates) {
   GateDetection det;
-  const Ctx c{image, p.gray_min, p.gray_max, p.min_side_px, 0};
+  const Ctx c{image, p.gray_min, p.gray_max, p.min_side_px, 0, kMaxPixelTests};
   std::size_t cap = p.n_max_gates;
   if (cap > max_gates) cap = max_gates;
   if (cap > proto::kMaxGates) cap = proto::kMaxGates;
   Quad skip[proto::kMaxGates];
+  Box skip_box[proto::kMaxGates];
   std::uint8_t masks[proto::kMaxGates];
   std::size_t count = 0;
 
@@ -461,7 +500,9 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     const float fx = static_cast<float>(x);
     const float fy = static_cast<float>(y);
     bool inside = false;
-    for (std::size_t g = 0; g < count && !inside; ++g) inside = point_in_quad(skip[g], fx, fy);
+    for (std::size_t g = 0; g < count && !inside; ++g) {
+      inside = skip_box[g].contains(fx, fy) && point_in_quad(skip[g], fx, fy);
+    }
     if (inside) {
       ++det.stats.skipped_inside;
       continue;
@@ -490,6 +531,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
       if (fit > gates[dup].fitness) {
         gates[dup] = g;
         skip[dup] = q;
+        skip_box[dup] = box_of(q);
         masks[dup] = cand.mask;
         ++det.stats.replaced;
       }
@@ -497,6 +539,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     }
     gates[count] = g;
     skip[count] = q;
+    skip_box[count] = box_of(q);
     masks[count] = cand.mask;
     ++count;
   }
@@ -504,10 +547,13 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
   det.gate_count = count;
   det.stats.pixel_tests = c.tests;
   for (std::size_t k = 0; k < count; ++k) det.side_mask[k] = masks[k];
+  // The door filters run outside the sampling budget (at most two centre lines per kept gate):
+  // with an exhausted budget every test would fail and a closed door would pass.
+  const Ctx door_ctx{image, p.gray_min, p.gray_max, p.min_side_px, 0};
   for (std::size_t k = 0; k < count; ++k) {
     if (det.door_found && !(gates[k].fitness > det.door.fitness)) continue;
     Rect r = rect_of(gates[k]);
-    if (door_test(c, p, r, masks[k]) != 0) continue;
+    if (door_test(door_ctx, p, r, masks[k]) != 0) continue;
     det.door_found = true;
     det.door = gates[k];
     det.door_index = static_cast<std::uint8_t>(k);

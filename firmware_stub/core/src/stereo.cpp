@@ -7,48 +7,136 @@
 namespace stereohil::core {
 namespace {
 
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "the lane layout below assumes little-endian word loads (x86, Cortex-M4)");
+static_assert(kLanes % 4 == 0, "lanes come in words of four");
+// A column sum of 5 byte differences and a window sum of 5 column sums stay below 2^16, so the
+// halfword lanes never carry into each other and plain 32-bit adds of packed words are exact.
+static_assert(kWindowRows * kWindowRows * 255 < 65536, "window cost must fit a halfword lane");
+
 constexpr int kNoCost = 0x7fffffff;
+constexpr std::uint32_t kEvenBytes = 0x00FF00FFu;
 
 inline int absdiff(int a, int b) { return a > b ? a - b : b - a; }
 
-// Sum of |l[i] - r[i]| over the 5 pixels of one window row.
+inline std::uint32_t load_u32(const std::uint8_t* p) {
+  std::uint32_t v;
+  __builtin_memcpy(&v, p, 4);  // one (unaligned) LDR on the M4
+  return v;
+}
+
+// |a - b| in each of the four byte lanes.
+inline std::uint32_t absdiff_u8x4(std::uint32_t a, std::uint32_t b) {
 #if defined(__ARM_FEATURE_SIMD32)
-// Cortex-M4: USADA8 sums four byte differences in one instruction; the M4 allows unaligned word
-// loads (memcpy of 4 bytes compiles to one LDR). Exact integer arithmetic, so results are
-// bit-identical to the portable version.
-inline int sad_row(const std::uint8_t* l, const std::uint8_t* r) {
-  std::uint32_t a;
-  std::uint32_t b;
-  __builtin_memcpy(&a, l, 4);
-  __builtin_memcpy(&b, r, 4);
-  return static_cast<int>(__usada8(a, b, 0u)) + absdiff(l[4], r[4]);
-}
+  return __uqsub8(a, b) | __uqsub8(b, a);  // one of the two saturated differences is 0
 #else
-inline int sad_row(const std::uint8_t* l, const std::uint8_t* r) {
-  return absdiff(l[0], r[0]) + absdiff(l[1], r[1]) + absdiff(l[2], r[2]) + absdiff(l[3], r[3]) +
-         absdiff(l[4], r[4]);
-}
-#endif
-
-// l and r point at the top-left pixel of a 5 x 5 window in their images. 25 * 255 fits easily.
-
-inline int sad5x5(const std::uint8_t* l, const std::uint8_t* r) {
-  int s = 0;
-  for (int j = 0; j < 5; ++j) s += sad_row(l + j * kWidth, r + j * kWidth);
-  return s;
-}
-
-// Same sum, but gives up after the first row at which 256 * partial > limit: the caller only
-// needs to know that such a cost is above its bound, and a wrong disparity usually crosses it
-// within two rows. The result is then a lower bound that still exceeds the bound, which keeps
-// every decision identical to the full sum (see compute_disparity).
-inline int sad5x5_bounded(const std::uint8_t* l, const std::uint8_t* r, int limit) {
-  int s = 0;
-  for (int j = 0; j < 5; ++j) {
-    s += sad_row(l + j * kWidth, r + j * kWidth);
-    if (s * 256 > limit) return s;
+  std::uint32_t r = 0;
+  for (unsigned s = 0; s < 32; s += 8) {
+    const int d = absdiff(static_cast<int>((a >> s) & 0xFFu), static_cast<int>((b >> s) & 0xFFu));
+    r |= static_cast<std::uint32_t>(d) << s;
   }
-  return s;
+  return r;
+#endif
+}
+
+// Two halfword lanes: acc + bytes 0 and 2 (even) or 1 and 3 (odd) of add, minus the same bytes of
+// sub. Every lane's true result is a column sum in 0..1275, so no lane carries or borrows and the
+// SIMD and plain versions agree bit for bit.
+inline std::uint32_t add_sub_even_bytes(std::uint32_t acc, std::uint32_t add, std::uint32_t sub) {
+#if defined(__ARM_FEATURE_SIMD32)
+  return __usub16(__uxtab16(acc, add), __uxtb16(sub));
+#else
+  return acc + (add & kEvenBytes) - (sub & kEvenBytes);
+#endif
+}
+inline std::uint32_t add_sub_odd_bytes(std::uint32_t acc, std::uint32_t add, std::uint32_t sub) {
+#if defined(__ARM_FEATURE_SIMD32)
+  // The extend instructions' own rotate (GCC does not fold a separate ror into them).
+  std::uint32_t sum;
+  std::uint32_t part;
+  __asm__("uxtab16 %0, %1, %2, ror #8" : "=r"(sum) : "r"(acc), "r"(add));
+  __asm__("uxtb16 %0, %1, ror #8" : "=r"(part) : "r"(sub));
+  return __usub16(sum, part);
+#else
+  return acc + ((add >> 8) & kEvenBytes) - ((sub >> 8) & kEvenBytes);
+#endif
+}
+
+// Lane layout. Row accumulation loads the right pixels of four consecutive disparities as one
+// word, so byte j of group g's word holds lane k = 4g + 3 - j (d = min_disparity + k); even bytes
+// are summed into column word 2g, odd bytes into word 2g + 1 (byte 0/1 in the low halfword,
+// byte 2/3 in the high one). `lane` reads lane k back from such a word group (a column, or the
+// sum of several columns); with k a constant it is one halfword load or extract.
+inline int lane(const std::uint32_t* w, int k) {
+  const int j = 3 - (k & 3);
+  const std::uint32_t v = w[2 * (k >> 2) + (j & 1)];
+  return static_cast<int>((j & 2) != 0 ? v >> 16 : v & 0xFFFFu);
+}
+
+// Word of group 0's four right pixels for the pixel at index `off` (+ 3) of the right image, with
+// zeros for bytes before the image (only in row 0).
+inline std::uint32_t load_right_guarded(const std::uint8_t* right, int off) {
+  if (off >= 0) return load_u32(right + off);
+  std::uint32_t r = 0;
+  for (int j = 0; j < 4; ++j)
+    if (off + j >= 0) r |= static_cast<std::uint32_t>(right[off + j]) << (8 * j);
+  return r;
+}
+
+// Adds image row y to the column sums (every pixel, every lane), replacing row y - 5, whose
+// differences are in the same ring slot. Lanes whose right pixel x - d lies left of the image get
+// bytes of the previous row (zeros in row 0): they are never read, because the forward search
+// stops at d <= x - 2 and the back-match's right window starts at x - d - 2 >= 0. From row 1 on,
+// every word load stays inside the right image (y * 128 - 39 >= 0), so only row 0 needs guards.
+// kFresh: one of the first five rows, whose ring slot holds nothing yet (so neither the ring nor
+// anything but the column sums needs clearing per frame).
+template <bool kRowZero, bool kFresh>
+inline void accumulate_group(const std::uint8_t* right, int off, std::uint32_t l4, std::uint32_t* ad,
+                             std::uint32_t* col) {
+  const std::uint32_t r = kRowZero ? load_right_guarded(right, off) : load_u32(right + off);
+  const std::uint32_t a = absdiff_u8x4(l4, r);
+  const std::uint32_t old = kFresh ? 0u : *ad;
+  *ad = a;
+  col[0] = add_sub_even_bytes(col[0], a, old);
+  col[1] = add_sub_odd_bytes(col[1], a, old);
+}
+
+// Near the left border a group whose four disparities all exceed x is skipped (it would only
+// hold unread lanes), which saves work on the ~16 leftmost columns.
+template <bool kRowZero, bool kFresh>
+void accumulate_row(const std::uint8_t* left, const std::uint8_t* right, int y, int dmin,
+                    StereoWorkspace* ws) {
+  constexpr int kGroups = kLanes / 4;
+  const std::uint8_t* lrow = left + y * kWidth;
+  std::uint32_t* ad = ws->ad[y % kWindowRows][0];
+  std::uint32_t* col = ws->col[0];
+  const int base = y * kWidth - dmin - 3;  // right pixel of group 0's lane 3 at x = 0
+  const int x_all = dmin + 4 * (kGroups - 1);  // from here on every group has a readable lane
+  int x = 0;
+  for (; x < x_all && x < kWidth; ++x, ad += kGroups, col += kLanes / 2) {
+    const std::uint32_t l4 = static_cast<std::uint32_t>(lrow[x]) * 0x01010101u;
+    for (int g = 0; g < kGroups && dmin + 4 * g <= x; ++g) {
+      accumulate_group<true, kFresh>(right, base + x - 4 * g, l4, ad + g, col + 2 * g);
+    }
+  }
+  for (; x < kWidth; ++x, ad += kGroups, col += kLanes / 2) {
+    const std::uint32_t l4 = static_cast<std::uint32_t>(lrow[x]) * 0x01010101u;
+#pragma GCC unroll 5
+    for (int g = 0; g < kGroups; ++g) {
+      accumulate_group<kRowZero, kFresh>(right, base + x - 4 * g, l4, ad + g, col + 2 * g);
+    }
+  }
+}
+
+// Halfword at byte address p of the column sums (one LDRH; memcpy keeps it alias-safe).
+inline int half_at(const std::uint8_t* p) {
+  std::uint16_t h;
+  __builtin_memcpy(&h, p, 2);
+  return h;
+}
+// Byte offset of lane j (0..3) of group 0 within a column (see `lane`).
+constexpr int lane_byte(int j) {
+  return 4 * ((3 - j) & 1) + (((3 - j) & 2) != 0 ? 2 : 0);
 }
 
 // Sub-pixel offset of the cost minimum in 1/kDisparityScale px, from the best cost c0 and its
@@ -65,37 +153,59 @@ inline int subpixel_offset(int cm, int c0, int cp) {
 
 }  // namespace
 
+// Costs: the 5 x 5 SAD of every (x, y, d) is the sum of five column sums, each the sum of five
+// absolute differences down the window's rows. The column sums are kept for the current window
+// rows of the whole image width and all 20 disparities at once (four per 32-bit word, so the M4
+// handles a word of four disparities with a few SIMD instructions), updated by one row per image
+// row; a sparse point then costs five packed column reads per disparity group. That makes the
+// matcher's work almost independent of how many points are textured (an image-wide pass of about
+// 1 M instructions, plus a few hundred per point) instead of ~2,500 instructions per point for
+// separate window sums.
+//
 // Method, in order of the checks (each one is why a peak may end up without a match):
 //  1. candidates: x is a local maximum of g(x) = |I(x+1) - I(x-1)| along the row (g(x) >= g(x-1),
 //     g(x) > g(x+1), so a plateau yields one peak) with g(x) > gradient_threshold;
 //  2. SAD over d = min .. min+range-1, clipped where the right window would leave the image
 //     (near the left border the true disparity is then often outside the clipped range; the
 //     checks below catch most of those). At least 4 candidates are required so that a second
-//     best outside best±1 always exists;
+//     best outside best±1 always exists. Ties go to the smallest d;
 //  3. distinctness: second best (excluding best±1) * 256 > distinct_ratio_q8 * best, pure integer,
 //     so best = 0 needs no division (any positive second best then passes);
 //  4. a best at the top of the (possibly clipped) range cannot be told from a minimum beyond it:
 //     no match (so a true disparity of min+range-1 is never reported; closer points are lost
 //     rather than reported too far, which is the safe side for the droplet);
 //  5. left-right consistency: the right pixel x - d, matched back against the left image over
-//     the same range, must land within ±1 of d. It removes most occlusion and repetitive-texture
-//     errors (Aloe: bad-2px 6.0 % -> 4.4 % for a 4 % density loss).
+//     the same range (ties to the smallest d), must land within ±1 of d. It removes most
+//     occlusion and repetitive-texture errors (Aloe: bad-2px 6.0 % -> 4.4 % for a 4 % density loss).
 //  6. optional sub-pixel refinement (above), skipped when best = 0 (an exact integer match).
 StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* right,
-                              const Params& p, DisparityMap* out) {
-  for (std::size_t i = 0; i < kPixels; ++i) out->value[i] = 0;
+                              const Params& p, StereoWorkspace* ws, DisparityMap* out) {
+  __builtin_memset(out->value, 0, sizeof out->value);
+  // Column sums start at 0; the ring needs no clearing (rows 0..4 do not read it, see kFresh).
+  __builtin_memset(ws->col, 0, sizeof ws->col);
+
   const int dmin = p.min_disparity;
-  const int dmax_all = dmin + p.disparity_range - 1;
+  const int range = p.disparity_range;
+  const int dmax_all = dmin + range - 1;
   const int thr = p.gradient_threshold;
   const int ratio = p.distinct_ratio_q8;
   const bool subpixel = p.subpixel != 0;
   int evaluated = 0;
   int matched = 0;
-  int cost[kMaxMinDisparity + kMaxDisparityRange];
+  int cost[kLanes];
 
-  for (int y = kSadRadius; y < kHeight - kSadRadius; ++y) {
+  for (int y_new = 0; y_new < kHeight; ++y_new) {
+    if (y_new == 0) {
+      accumulate_row<true, true>(left, right, y_new, dmin, ws);
+    } else if (y_new < kWindowRows) {
+      accumulate_row<false, true>(left, right, y_new, dmin, ws);
+    } else {
+      accumulate_row<false, false>(left, right, y_new, dmin, ws);
+    }
+    if (y_new < 2 * kSadRadius) continue;
+    const int y = y_new - kSadRadius;  // the column sums now cover rows y - 2 .. y + 2
+
     const std::uint8_t* row = left + y * kWidth;
-    int hint = dmin + p.disparity_range / 2;
     int g_left = absdiff(row[kSadRadius], row[kSadRadius - 2]);
     int g_mid = absdiff(row[kSadRadius + 1], row[kSadRadius - 1]);
     for (int x = kSadRadius; x < kWidth - kSadRadius; ++x) {
@@ -110,51 +220,89 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
       if (dmax - dmin < 3) continue;  // 4 candidates: one always lies outside best +- 1
       ++evaluated;
 
-      // Top-left corners of the 5 x 5 windows at x (left) and at x - d = rw0 - d (right).
-      const std::uint8_t* lw = row - kSadRadius * kWidth + (x - kSadRadius);
-      const std::uint8_t* rw0 = right + (y - kSadRadius) * kWidth + (x - kSadRadius);
-      // Early termination at ratio * best (running best): a cost cut off there already passes the
-      // distinctness test as second best and cannot become the best (ratio >= 256), so only the
-      // best's neighbours may need their exact value again, for the sub-pixel fit.
-      // The last match on this row is tried first: neighbouring points tend to share a
-      // disparity, and a good first bound lets most other candidates stop after a row or two.
-      // Ties still go to the smallest d, so the order never changes the result.
-      const int first = hint < dmin ? dmin : (hint > dmax ? dmax : hint);
-      int best = sad5x5(lw, rw0 - first);
-      int bestd = first;
-      cost[first] = best;
-      int limit = ratio * best;
-      for (int d = dmin; d <= dmax; ++d) {
-        if (d == first) continue;
-        const int c = sad5x5_bounded(lw, rw0 - d, limit);
-        cost[d] = c;
-        if (c < best || (c == best && d < bestd)) {
-          best = c;
-          bestd = d;
-          limit = ratio * best;
+      // Forward: the five columns x - 2 .. x + 2, a group of four lanes at a time (packed adds
+      // are exact). Away from the left border all lanes are candidates; there the lanes are
+      // unpacked straight from the two words of each group (see `lane` for the order).
+      const std::uint32_t* c = ws->col[x - kSadRadius];
+      constexpr int kStride = kLanes / 2;  // words per column
+      const int n = dmax - dmin + 1;
+      int best = kNoCost;
+      int bestk = 0;
+      auto consider = [&](int k, int v) {
+        cost[k] = v;
+        if (v < best) {
+          best = v;
+          bestk = k;
         }
+      };
+      if (n == kLanes) {
+#pragma GCC unroll 5
+        for (int grp = 0; grp < kLanes / 4; ++grp) {
+          const std::uint32_t* w = c + 2 * grp;
+          const std::uint32_t e = w[0] + w[kStride] + w[2 * kStride] + w[3 * kStride] + w[4 * kStride];
+          const std::uint32_t o = w[1] + w[1 + kStride] + w[1 + 2 * kStride] + w[1 + 3 * kStride] +
+                                  w[1 + 4 * kStride];
+          consider(4 * grp, static_cast<int>(o >> 16));
+          consider(4 * grp + 1, static_cast<int>(e >> 16));
+          consider(4 * grp + 2, static_cast<int>(o & 0xFFFFu));
+          consider(4 * grp + 3, static_cast<int>(e & 0xFFFFu));
+        }
+      } else {
+        std::uint32_t sum[kLanes / 2];
+        for (int w = 0; w < kLanes / 2; ++w) {
+          sum[w] = c[w] + c[w + kStride] + c[w + 2 * kStride] + c[w + 3 * kStride] + c[w + 4 * kStride];
+        }
+        for (int k = 0; k < n; ++k) consider(k, lane(sum, k));
       }
+      // The sub-pixel fit needs the best's neighbours, which the masking below overwrites.
+      const int cost_below = bestk > 0 ? cost[bestk - 1] : 0;
+      const int cost_above = bestk + 1 < n ? cost[bestk + 1] : 0;
+      // Second best outside best +- 1: mask those three lanes, then a branch-free minimum.
+      for (int k = n; k < kLanes; ++k) cost[k] = kNoCost;
+      cost[bestk] = kNoCost;
+      if (bestk > 0) cost[bestk - 1] = kNoCost;
+      if (bestk + 1 < kLanes) cost[bestk + 1] = kNoCost;
       int second = kNoCost;
-      for (int d = dmin; d <= dmax; ++d) {
-        if (d >= bestd - 1 && d <= bestd + 1) continue;
-        if (cost[d] < second) second = cost[d];
-      }
+#pragma GCC unroll 20
+      for (int k = 0; k < kLanes; ++k) second = cost[k] < second ? cost[k] : second;
       if (second == kNoCost || !(second * 256 > ratio * best)) continue;
+      const int bestd = dmin + bestk;
       if (bestd == dmax) continue;
 
-      // Back-match from the right image; the pair (x, bestd) itself has cost `best` already.
-      // Early termination at 256 * rbest: such a cost can neither win nor tie.
+      // Back-match: the right window at xr stays; the left window moves to xr + d, i.e. lane k
+      // of columns xr + dmin + k - 2 .. + 2 (a diagonal through the column sums).
       const int xr = x - bestd;
-      const std::uint8_t* rw = rw0 - bestd;
-      const std::uint8_t* lw_back = lw - bestd;  // left window at xr; candidate d adds d
-      int rbest = best;
-      int rbestd = bestd;
-      for (int d = dmin; d <= dmax_all && xr + d + kSadRadius < kWidth; ++d) {
-        if (d == bestd) continue;
-        const int c = sad5x5_bounded(lw_back + d, rw, rbest * 256);
-        if (c < rbest || (c == rbest && d < rbestd)) {
-          rbest = c;
-          rbestd = d;
+      const int kmax_img = kWidth - kSadRadius - xr - dmin;  // k < this keeps the window inside
+      const int kmax = range < kmax_img ? range : kmax_img;
+      const std::uint32_t* b = ws->col[xr + dmin - kSadRadius];
+      int rbest = kNoCost;
+      int rbestd = dmin;
+      if (kmax == kLanes) {
+        // Group by group: within a group the four lanes' halfwords sit at fixed offsets, one
+        // column further right per lane.
+        constexpr int kColBytes = kStride * 4;
+        const std::uint8_t* q = reinterpret_cast<const std::uint8_t*>(b);
+        for (int grp = 0; grp < kLanes / 4; ++grp, q += 4 * kColBytes + 8) {
+#pragma GCC unroll 4
+          for (int j = 0; j < 4; ++j) {
+            const std::uint8_t* h = q + j * kColBytes + lane_byte(j);
+            const int cr = half_at(h) + half_at(h + kColBytes) + half_at(h + 2 * kColBytes) +
+                           half_at(h + 3 * kColBytes) + half_at(h + 4 * kColBytes);
+            if (cr < rbest) {
+              rbest = cr;
+              rbestd = dmin + 4 * grp + j;
+            }
+          }
+        }
+      } else {
+        for (int k = 0; k < kmax; ++k) {
+          const std::uint32_t* bk = b + k * kStride;
+          const int cr = lane(bk, k) + lane(bk + kStride, k) + lane(bk + 2 * kStride, k) +
+                         lane(bk + 3 * kStride, k) + lane(bk + 4 * kStride, k);
+          if (cr < rbest) {
+            rbest = cr;
+            rbestd = dmin + k;
+          }
         }
       }
       if (absdiff(rbestd, bestd) > 1) continue;
@@ -162,11 +310,8 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
       int v = bestd * kDisparityScale;
       // A zero cost is an exact integer match: the neighbours' costs then only reflect the texture.
       if (subpixel && best > 0 && bestd > dmin && bestd < dmax) {
-        const int cm = sad5x5(lw, rw0 - (bestd - 1));
-        const int cp = sad5x5(lw, rw0 - (bestd + 1));
-        v += subpixel_offset(cm, best, cp);
+        v += subpixel_offset(cost_below, best, cost_above);
       }
-      hint = bestd;
       if (v < 1) v = 1;
       out->value[y * kWidth + x] = static_cast<std::uint16_t>(v);
       ++matched;

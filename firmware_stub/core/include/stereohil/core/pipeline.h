@@ -1,6 +1,6 @@
 // The per-frame pipeline: stereo -> droplet -> snake-gate (+ door filters) -> control, filling the
 // protocol's RESULT message. Usable as a static/global object: all working memory is inside the
-// object (about 50 KiB, see memory_report), nothing is allocated, process() uses < 4 KiB of stack.
+// object (about 43 KiB, see memory_report), nothing is allocated, process() uses < 4 KiB of stack.
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -48,6 +48,7 @@ class Pipeline {
   Xorshift32 rng_{};
   GateStats gate_stats_{};
   DisparityMap disparity_{};
+  StereoWorkspace stereo_ws_{};
   Droplet droplet_{};
   Controller control_{};
 };
@@ -56,6 +57,7 @@ class Pipeline {
 struct MemoryReport {
   std::size_t pipeline_total;
   std::size_t disparity_map;
+  std::size_t stereo_workspace;
   std::size_t droplet_table;
   std::size_t droplet_state;  // Droplet minus its table
   std::size_t controller;

@@ -99,10 +99,14 @@ constexpr std::uint8_t kSideLeft = 4;
 constexpr std::uint8_t kSideRight = 8;
 
 // Work bound of one detector run, in pixel tests (the inner operation of snakes, bar measurements
-// and fitness). Ordinary scenes need a few thousand; a large uniformly dark area makes every sample
-// start an expensive search, so sampling stops once this many tests were made (deterministic: it
-// counts operations, not time). About 2-3 M cycles on the Cortex-M4 at most.
-constexpr std::uint32_t kMaxPixelTests = 200000;
+// and fitness); the door filters on the kept gates run outside it. A hard bound: once it is used
+// up every test fails, so the search under way ends at once (fitness 0, nothing kept) and
+// sampling stops (deterministic: it counts operations, not time). Ordinary scenes need 2,000 -
+// 10,000 tests; a door that fills the view (every sample lands on a thick bar and no shape
+// closes) or a uniformly dark area would otherwise take 200,000+. Sized from the frame budget:
+// the goal is half of the 6.46 M cycles, stereo takes ~2.6-2.75 M instructions and the droplet
+// ~0.09 M, which leaves ~0.45 M instructions for the detector, ~25-35 per test on the M4.
+constexpr std::uint32_t kMaxPixelTests = 16000;
 
 struct GateStats {
   std::uint16_t samples = 0;          // samples drawn (2 PRNG draws each)

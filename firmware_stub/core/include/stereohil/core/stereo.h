@@ -24,14 +24,24 @@ struct DisparityMap {
   std::uint16_t at(int x, int y) const { return value[y * kWidth + x]; }
 };
 
+// Working memory of the matcher (about 17.5 KiB), kept by the caller so that the core has no
+// hidden static state: the absolute differences of the five window rows for every pixel and
+// disparity, and their per-column sums (see stereo.cpp). Contents between calls do not matter.
+constexpr int kWindowRows = 2 * kSadRadius + 1;
+constexpr int kLanes = kMaxDisparityRange;  // disparities min_disparity + 0 .. + 19, 4 per word
+struct StereoWorkspace {
+  std::uint32_t ad[kWindowRows][kWidth][kLanes / 4];  // 4 byte lanes per word, ring by row % 5
+  std::uint32_t col[kWidth][kLanes / 2];              // 2 halfword lanes per word
+};
+
 struct StereoStats {
   std::uint16_t evaluated = 0;  // gradient peaks at which the matcher ran
   std::uint16_t matched = 0;    // entries != 0 in the map
 };
 
-// Runs the matcher over one pair (row-major 128 x 96 gray). Overwrites all of *out.
-// Stack use is a few hundred bytes; no scratch memory is needed.
+// Runs the matcher over one pair (row-major 128 x 96 gray). Overwrites all of *out; *ws is
+// scratch. Stack use is a few hundred bytes.
 StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* right,
-                              const Params& params, DisparityMap* out);
+                              const Params& params, StereoWorkspace* ws, DisparityMap* out);
 
 }  // namespace stereohil::core
