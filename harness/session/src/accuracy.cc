@@ -61,7 +61,10 @@ nlohmann::json DoorAccuracy::to_json() const {
           {"misses", misses_},
           {"lost_frames", lost_},
           {"precision", reported > 0 ? static_cast<double>(tp_) / reported : 0.0},
-          {"recall", with_door_ > 0 ? static_cast<double>(tp_) / static_cast<double>(with_door_) : 0.0},
+          // Share of the must-detect frames that were detected. Not tp / with_door: hits on doors
+          // partly out of view are true positives but not in the denominator (recall came out > 1).
+          {"recall", with_door_ > 0 ? static_cast<double>(with_door_ - misses_) / static_cast<double>(with_door_)
+                                    : 0.0},
           {"bearing_error_rad",
            {{"mean", mean}, {"p50", b.p50}, {"p95", b.p95}, {"max", b.max}, {"count", b.count}}}};
 }

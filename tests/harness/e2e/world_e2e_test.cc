@@ -49,6 +49,7 @@ TEST_F(WorldE2E, SyntheticDoorApproachReportsDetectionAccuracy) {
   // The approach ends close to the door: the core must see it on most frames where it is in view,
   // with a small bearing error, and rarely report a door that is not there.
   EXPECT_GT(a["recall"].get<double>(), 0.7) << a;
+  EXPECT_LE(a["recall"].get<double>(), 1.0) << a;
   EXPECT_GT(a["precision"].get<double>(), 0.8) << a;
   EXPECT_LT(a["bearing_error_rad"]["mean"].get<double>(), 0.02) << a;
   EXPECT_EQ(a["true_positives"].get<int>() + a["false_positives"].get<int>(), j["doors_detected"].get<int>());

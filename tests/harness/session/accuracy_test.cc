@@ -42,6 +42,8 @@ TEST(DoorAccuracy, CountsHitsFalseReportsMissesAndBearingError) {
   EXPECT_EQ(j["misses"], 3);
   EXPECT_EQ(j["lost_frames"], 1);
   EXPECT_DOUBLE_EQ(j["precision"].get<double>(), 0.5);
+  // 1 of the 4 must-detect frames was found; the partly visible door's hit does not count here.
+  EXPECT_DOUBLE_EQ(j["recall"].get<double>(), 0.25);
   EXPECT_NEAR(j["bearing_error_rad"]["max"].get<double>(), 0.0, 1e-6);
 }
 
