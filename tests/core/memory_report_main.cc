@@ -7,6 +7,7 @@ int main() {
   const stereohil::core::MemoryReport m = stereohil::core::memory_report();
   std::printf("component        bytes\n");
   std::printf("disparity_map    %zu\n", m.disparity_map);
+  std::printf("stereo_workspace %zu\n", m.stereo_workspace);
   std::printf("droplet_table    %zu\n", m.droplet_table);
   std::printf("droplet_state    %zu\n", m.droplet_state);
   std::printf("controller       %zu\n", m.controller);
