@@ -82,19 +82,23 @@ void plain_disparity(const Image& l, const Image& r, const Params& p, std::vecto
 TEST(Stereo, IdenticalToPlainReferenceImplementation) {
   const testing::SmoothTexture tex(31, 2.0);
   std::vector<std::uint16_t> expect;
-  for (int t = 0; t < 12; ++t) {
+  // Cases 12..17 use the full 20-disparity range, where the matcher takes its packed fast paths
+  // (forward minimum and distinctness on halfword pairs, unrolled back-match).
+  for (int t = 0; t < 18; ++t) {
     Image l, r;
-    testing::render_pair(tex, 2.0 + 1.37 * t, &l, &r);
+    testing::render_pair(tex, t < 12 ? 2.0 + 1.37 * t : 1.0 + 2.9 * (t - 12), &l, &r);
     testing::Lcg noise(static_cast<std::uint32_t>(t));
     for (auto& v : r.px) v = static_cast<std::uint8_t>(std::clamp(int(v) + noise.range(-12, 12), 0, 255));
     Params p;
     p.min_disparity = static_cast<std::uint8_t>(t % 4);
-    p.disparity_range = static_cast<std::uint8_t>(8 + t);
-    p.distinct_ratio_q8 = static_cast<std::uint16_t>(256 + 40 * t);
-    p.gradient_threshold = static_cast<std::uint16_t>(10 + 3 * t);
+    p.disparity_range = static_cast<std::uint8_t>(t < 12 ? 8 + t : 20);
+    p.distinct_ratio_q8 = static_cast<std::uint16_t>(256 + 40 * (t % 12));
+    p.gradient_threshold = static_cast<std::uint16_t>(10 + 3 * (t % 12));
     p.subpixel = static_cast<std::uint8_t>(t % 2);
     compute_disparity(l.data(), r.data(), p, &g_ws, &g_map);
     plain_disparity(l, r, p, &expect);
+    // Every case must exercise the matcher, not compare two empty maps.
+    ASSERT_GT(std::count_if(expect.begin(), expect.end(), [](std::uint16_t v) { return v != 0; }), 200) << "case " << t;
     for (std::size_t i = 0; i < kPixels; ++i) ASSERT_EQ(g_map.value[i], expect[i]) << "case " << t << " pixel " << i;
   }
 }

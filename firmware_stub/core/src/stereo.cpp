@@ -73,6 +73,36 @@ inline int lane(const std::uint32_t* w, int k) {
   return static_cast<int>((j & 2) != 0 ? v >> 16 : v & 0xFFFFu);
 }
 
+// Word index and halfword bits of lane k (the same layout as `lane`).
+inline int lane_word(int k) { return 2 * (k >> 2) + ((3 - (k & 3)) & 1); }
+inline std::uint32_t lane_bits(int k) { return ((3 - (k & 3)) & 2) != 0 ? 0xFFFF0000u : 0x0000FFFFu; }
+
+// Per halfword: min(a, b); and 0xFFFF where v <= t, else 0. On the M4, USUB16 sets the GE flags
+// that SEL reads; both sit in one asm statement so that nothing can be scheduled between them.
+inline std::uint32_t min_u16x2(std::uint32_t a, std::uint32_t b) {
+#if defined(__ARM_FEATURE_SIMD32)
+  std::uint32_t r;
+  __asm__("usub16 %0, %1, %2\n\tsel %0, %2, %1" : "=&r"(r) : "r"(a), "r"(b) : "cc");
+  return r;
+#else
+  const std::uint32_t lo = (a & 0xFFFFu) < (b & 0xFFFFu) ? (a & 0xFFFFu) : (b & 0xFFFFu);
+  const std::uint32_t hi = (a >> 16) < (b >> 16) ? (a >> 16) : (b >> 16);
+  return lo | (hi << 16);
+#endif
+}
+inline std::uint32_t le_mask_u16x2(std::uint32_t v, std::uint32_t t) {
+#if defined(__ARM_FEATURE_SIMD32)
+  std::uint32_t r;
+  __asm__("usub16 %0, %1, %2\n\tsel %0, %3, %4"
+          : "=&r"(r)
+          : "r"(t), "r"(v), "r"(0xFFFFFFFFu), "r"(0u)
+          : "cc");
+  return r;
+#else
+  return ((v & 0xFFFFu) <= (t & 0xFFFFu) ? 0x0000FFFFu : 0u) | ((v >> 16) <= (t >> 16) ? 0xFFFF0000u : 0u);
+#endif
+}
+
 // Word of group 0's four right pixels for the pixel at index `off` (+ 3) of the right image, with
 // zeros for bytes before the image (only in row 0).
 inline std::uint32_t load_right_guarded(const std::uint8_t* right, int off) {
@@ -192,7 +222,6 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
   const bool subpixel = p.subpixel != 0;
   int evaluated = 0;
   int matched = 0;
-  int cost[kLanes];
 
   for (int y_new = 0; y_new < kHeight; ++y_new) {
     if (y_new == 0) {
@@ -226,46 +255,56 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
       const std::uint32_t* c = ws->col[x - kSadRadius];
       constexpr int kStride = kLanes / 2;  // words per column
       const int n = dmax - dmin + 1;
+      std::uint32_t sum[kLanes / 2];
+#pragma GCC unroll 10
+      for (int w = 0; w < kLanes / 2; ++w) {
+        sum[w] = c[w] + c[w + kStride] + c[w + 2 * kStride] + c[w + 3 * kStride] + c[w + 4 * kStride];
+      }
       int best = kNoCost;
       int bestk = 0;
-      auto consider = [&](int k, int v) {
-        cost[k] = v;
-        if (v < best) {
-          best = v;
-          bestk = k;
-        }
-      };
+      bool distinct = false;
       if (n == kLanes) {
-#pragma GCC unroll 5
-        for (int grp = 0; grp < kLanes / 4; ++grp) {
-          const std::uint32_t* w = c + 2 * grp;
-          const std::uint32_t e = w[0] + w[kStride] + w[2 * kStride] + w[3 * kStride] + w[4 * kStride];
-          const std::uint32_t o = w[1] + w[1 + kStride] + w[1 + 2 * kStride] + w[1 + 3 * kStride] +
-                                  w[1 + 4 * kStride];
-          consider(4 * grp, static_cast<int>(o >> 16));
-          consider(4 * grp + 1, static_cast<int>(e >> 16));
-          consider(4 * grp + 2, static_cast<int>(o & 0xFFFFu));
-          consider(4 * grp + 3, static_cast<int>(e & 0xFFFFu));
-        }
-      } else {
-        std::uint32_t sum[kLanes / 2];
-        for (int w = 0; w < kLanes / 2; ++w) {
-          sum[w] = c[w] + c[w + kStride] + c[w + 2 * kStride] + c[w + 3 * kStride] + c[w + 4 * kStride];
-        }
-        for (int k = 0; k < n; ++k) consider(k, lane(sum, k));
-      }
-      // The sub-pixel fit needs the best's neighbours, which the masking below overwrites.
-      const int cost_below = bestk > 0 ? cost[bestk - 1] : 0;
-      const int cost_above = bestk + 1 < n ? cost[bestk + 1] : 0;
-      // Second best outside best +- 1: mask those three lanes, then a branch-free minimum.
-      for (int k = n; k < kLanes; ++k) cost[k] = kNoCost;
-      cost[bestk] = kNoCost;
-      if (bestk > 0) cost[bestk - 1] = kNoCost;
-      if (bestk + 1 < kLanes) cost[bestk + 1] = kNoCost;
-      int second = kNoCost;
+        // All lanes are candidates: the minimum, and the distinctness test, on packed halfwords.
+        std::uint32_t m = sum[0];
+#pragma GCC unroll 9
+        for (int w = 1; w < kLanes / 2; ++w) m = min_u16x2(m, sum[w]);
+        best = static_cast<int>((m & 0xFFFFu) < (m >> 16) ? (m & 0xFFFFu) : (m >> 16));
 #pragma GCC unroll 20
-      for (int k = 0; k < kLanes; ++k) second = cost[k] < second ? cost[k] : second;
-      if (second == kNoCost || !(second * 256 > ratio * best)) continue;
+        for (int k = 0; k < kLanes; ++k) {
+          if (lane(sum, k) == best) {  // ties go to the smallest d
+            bestk = k;
+            break;
+          }
+        }
+        // Not distinct iff a lane outside best +- 1 has cost * 256 <= ratio * best, i.e. cost <= t.
+        const std::uint32_t prod = static_cast<std::uint32_t>(ratio) * static_cast<std::uint32_t>(best);
+        const std::uint32_t t = (prod >> 8) > 0xFFFFu ? 0xFFFFu : (prod >> 8);
+        std::uint32_t low[kLanes / 2];
+#pragma GCC unroll 10
+        for (int w = 0; w < kLanes / 2; ++w) low[w] = le_mask_u16x2(sum[w], t | (t << 16));
+        for (int k = bestk - 1; k <= bestk + 1; ++k) {
+          if (k >= 0 && k < kLanes) low[lane_word(k)] &= ~lane_bits(k);
+        }
+        std::uint32_t any = 0;
+#pragma GCC unroll 10
+        for (int w = 0; w < kLanes / 2; ++w) any |= low[w];
+        distinct = any == 0;
+      } else {
+        int cost[kLanes];
+        for (int k = 0; k < n; ++k) {
+          cost[k] = lane(sum, k);
+          if (cost[k] < best) {
+            best = cost[k];
+            bestk = k;
+          }
+        }
+        int second = kNoCost;
+        for (int k = 0; k < n; ++k) {
+          if (k < bestk - 1 || k > bestk + 1) second = cost[k] < second ? cost[k] : second;
+        }
+        distinct = second != kNoCost && second * 256 > ratio * best;
+      }
+      if (!distinct) continue;
       const int bestd = dmin + bestk;
       if (bestd == dmax) continue;
 
@@ -310,7 +349,7 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
       int v = bestd * kDisparityScale;
       // A zero cost is an exact integer match: the neighbours' costs then only reflect the texture.
       if (subpixel && best > 0 && bestd > dmin && bestd < dmax) {
-        v += subpixel_offset(cost_below, best, cost_above);
+        v += subpixel_offset(lane(sum, bestk - 1), best, lane(sum, bestk + 1));
       }
       if (v < 1) v = 1;
       out->value[y * kWidth + x] = static_cast<std::uint16_t>(v);
