@@ -249,9 +249,8 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
       if (dmax - dmin < 3) continue;  // 4 candidates: one always lies outside best +- 1
       ++evaluated;
 
-      // Forward: the five columns x - 2 .. x + 2, a group of four lanes at a time (packed adds
-      // are exact). Away from the left border all lanes are candidates; there the lanes are
-      // unpacked straight from the two words of each group (see `lane` for the order).
+      // Forward: the five columns x - 2 .. x + 2 summed as packed words (exact, see the
+      // static_asserts); `lane` reads a disparity's cost out of them.
       const std::uint32_t* c = ws->col[x - kSadRadius];
       constexpr int kStride = kLanes / 2;  // words per column
       const int n = dmax - dmin + 1;
