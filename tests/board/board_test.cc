@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_test.h"
 #include "db.h"
 #include "process.h"
 
@@ -63,24 +64,11 @@ void expect_same_rows(const Rows& a, const Rows& b, const std::string& what) {
   }
 }
 
-class QemuBoard : public ::testing::Test {
+class QemuBoard : public stereohil::testing::CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("stereohil-board-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    db_ = (dir_ / "runs.db").string();
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  QemuBoard() : CliTest("stereohil-board") {}
 
-  std::vector<std::string> cmd(std::vector<std::string> args) {
-    std::vector<std::string> argv{kBin};
-    argv.insert(argv.end(), args.begin(), args.end());
-    argv.push_back("--db");
-    argv.push_back(db_);
-    return argv;
-  }
+  std::vector<std::string> cmd(std::vector<std::string> args) const { return CliTest::cmd(kBin, std::move(args)); }
   std::map<std::string, std::string> env() {
     return {{"STEREOHIL_STUB", kStub}, {"STEREOHIL_FIRMWARE_ELF", kElf}};
   }
@@ -119,9 +107,6 @@ class QemuBoard : public ::testing::Test {
     expect_same_rows(db.rows(select(kControlCols, "controls", a)), db.rows(select(kControlCols, "controls", b)),
                      "controls");
   }
-
-  fs::path dir_;
-  std::string db_;
 };
 
 void expect_emulator_figures(const nlohmann::json& j) {

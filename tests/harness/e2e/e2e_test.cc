@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "cli_test.h"
 #include "db.h"
 #include "process.h"
 #include "stereohil/protocol/codec.h"
@@ -46,24 +47,11 @@ std::string fmt_hash() {
   return text;
 }
 
-class E2E : public ::testing::Test {
+class E2E : public stereohil::testing::CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("stereohil-e2e-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    db_ = (dir_ / "runs.db").string();
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  E2E() : CliTest("stereohil-e2e") {}
 
-  std::vector<std::string> cmd(std::vector<std::string> args) {
-    std::vector<std::string> argv{kBin};
-    argv.insert(argv.end(), args.begin(), args.end());
-    argv.push_back("--db");
-    argv.push_back(db_);
-    return argv;
-  }
+  std::vector<std::string> cmd(std::vector<std::string> args) const { return CliTest::cmd(kBin, std::move(args)); }
   std::map<std::string, std::string> env() { return {{"STEREOHIL_STUB", kStub}}; }
   ProcessResult stereohil(std::vector<std::string> args) { return stereohil::testing::run(cmd(std::move(args)), env()); }
 
@@ -91,9 +79,6 @@ class E2E : public ::testing::Test {
     }
     return false;
   }
-
-  fs::path dir_;
-  std::string db_;
 };
 
 TEST_F(E2E, HundredsOfFramesAtMaxRateAreAllAnsweredAndStored) {

@@ -1,12 +1,12 @@
 // Synthetic and closed-loop sources through the real programs: accuracy and mission in the run,
 // the trajectory in the database, record and plot.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cli_test.h"
 #include "db.h"
 #include "process.h"
 
@@ -18,24 +18,12 @@ namespace {
 const std::string kBin = STEREOHIL_BIN;
 const std::string kStub = STEREOHIL_STUB_BIN;
 
-class WorldE2E : public ::testing::Test {
+class WorldE2E : public stereohil::testing::CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("stereohil-world-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    db_ = (dir_ / "runs.db").string();
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  WorldE2E() : CliTest("stereohil-world") {}
   stereohil::testing::ProcessResult stereohil(std::vector<std::string> args) {
-    args.insert(args.begin(), kBin);
-    args.push_back("--db");
-    args.push_back(db_);
-    return stereohil::testing::run(args, {{"STEREOHIL_STUB", kStub}}, 300000);
+    return stereohil::testing::run(cmd(kBin, std::move(args)), {{"STEREOHIL_STUB", kStub}}, 300000);
   }
-  fs::path dir_;
-  std::string db_;
 };
 
 TEST_F(WorldE2E, SyntheticDoorApproachReportsDetectionAccuracy) {
