@@ -65,17 +65,16 @@ inline std::uint32_t add_sub_odd_bytes(std::uint32_t acc, std::uint32_t add, std
 // Lane layout. Row accumulation loads the right pixels of four consecutive disparities as one
 // word, so byte j of group g's word holds lane k = 4g + 3 - j (d = min_disparity + k); even bytes
 // are summed into column word 2g, odd bytes into word 2g + 1 (byte 0/1 in the low halfword,
-// byte 2/3 in the high one). `lane` reads lane k back from such a word group (a column, or the
-// sum of several columns); with k a constant it is one halfword load or extract.
+// byte 2/3 in the high one). A column, or the sum of several columns, is a group of such words;
+// these give lane k's word and halfword in it (with k a constant, `lane` is one halfword load or
+// extract).
+constexpr int lane_word(int k) { return 2 * (k >> 2) + ((3 - (k & 3)) & 1); }
+constexpr bool lane_high(int k) { return ((3 - (k & 3)) & 2) != 0; }
+constexpr std::uint32_t lane_bits(int k) { return lane_high(k) ? 0xFFFF0000u : 0x0000FFFFu; }
 inline int lane(const std::uint32_t* w, int k) {
-  const int j = 3 - (k & 3);
-  const std::uint32_t v = w[2 * (k >> 2) + (j & 1)];
-  return static_cast<int>((j & 2) != 0 ? v >> 16 : v & 0xFFFFu);
+  const std::uint32_t v = w[lane_word(k)];
+  return static_cast<int>(lane_high(k) ? v >> 16 : v & 0xFFFFu);
 }
-
-// Word index and halfword bits of lane k (the same layout as `lane`).
-inline int lane_word(int k) { return 2 * (k >> 2) + ((3 - (k & 3)) & 1); }
-inline std::uint32_t lane_bits(int k) { return ((3 - (k & 3)) & 2) != 0 ? 0xFFFF0000u : 0x0000FFFFu; }
 
 // Per halfword: min(a, b); and 0xFFFF where v <= t, else 0. On the M4, USUB16 sets the GE flags
 // that SEL reads; both sit in one asm statement so that nothing can be scheduled between them.
@@ -156,17 +155,6 @@ void accumulate_row(const std::uint8_t* left, const std::uint8_t* right, int y, 
       accumulate_group<kRowZero, kFresh>(right, base + x - 4 * g, l4, ad + g, col + 2 * g);
     }
   }
-}
-
-// Halfword at byte address p of the column sums (one LDRH; memcpy keeps it alias-safe).
-inline int half_at(const std::uint8_t* p) {
-  std::uint16_t h;
-  __builtin_memcpy(&h, p, 2);
-  return h;
-}
-// Byte offset of lane j (0..3) of group 0 within a column (see `lane`).
-constexpr int lane_byte(int j) {
-  return 4 * ((3 - j) & 1) + (((3 - j) & 2) != 0 ? 2 : 0);
 }
 
 // Sub-pixel offset of the cost minimum in 1/kDisparityScale px, from the best cost c0 and its
@@ -315,32 +303,16 @@ StereoStats compute_disparity(const std::uint8_t* left, const std::uint8_t* righ
       const std::uint32_t* b = ws->col[xr + dmin - kSadRadius];
       int rbest = kNoCost;
       int rbestd = dmin;
-      if (kmax == kLanes) {
-        // Group by group: within a group the four lanes' halfwords sit at fixed offsets, one
-        // column further right per lane.
-        constexpr int kColBytes = kStride * 4;
-        const std::uint8_t* q = reinterpret_cast<const std::uint8_t*>(b);
-        for (int grp = 0; grp < kLanes / 4; ++grp, q += 4 * kColBytes + 8) {
-#pragma GCC unroll 4
-          for (int j = 0; j < 4; ++j) {
-            const std::uint8_t* h = q + j * kColBytes + lane_byte(j);
-            const int cr = half_at(h) + half_at(h + kColBytes) + half_at(h + 2 * kColBytes) +
-                           half_at(h + 3 * kColBytes) + half_at(h + 4 * kColBytes);
-            if (cr < rbest) {
-              rbest = cr;
-              rbestd = dmin + 4 * grp + j;
-            }
-          }
-        }
-      } else {
-        for (int k = 0; k < kmax; ++k) {
-          const std::uint32_t* bk = b + k * kStride;
-          const int cr = lane(bk, k) + lane(bk + kStride, k) + lane(bk + 2 * kStride, k) +
-                         lane(bk + 3 * kStride, k) + lane(bk + 4 * kStride, k);
-          if (cr < rbest) {
-            rbest = cr;
-            rbestd = dmin + k;
-          }
+      // Fully unrolled, so `lane` with a constant k is one halfword load per column.
+#pragma GCC unroll 20
+      for (int k = 0; k < kLanes; ++k) {
+        if (k >= kmax) break;
+        const std::uint32_t* bk = b + k * kStride;
+        const int cr = lane(bk, k) + lane(bk + kStride, k) + lane(bk + 2 * kStride, k) +
+                       lane(bk + 3 * kStride, k) + lane(bk + 4 * kStride, k);
+        if (cr < rbest) {
+          rbest = cr;
+          rbestd = dmin + k;
         }
       }
       if (absdiff(rbestd, bestd) > 1) continue;
