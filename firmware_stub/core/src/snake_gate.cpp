@@ -280,13 +280,6 @@ Quad rect_quad(const Rect& r, float grow) {
   return q;
 }
 
-// Bounding box of a skip quad: most samples fall outside every kept gate's box, which is four
-// compares instead of the four cross products of point_in_quad. A point outside the box is
-// outside the convex quad, so the box only short-cuts the exact test.
-struct Box {
-  float x0, x1, y0, y1;
-  bool contains(float x, float y) const { return x >= x0 && x <= x1 && y >= y0 && y <= y1; }
-};
 inline float min4(float a, float b, float c, float d) {
   const float ab = a < b ? a : b;
   const float cd = c < d ? c : d;
@@ -297,10 +290,28 @@ inline float max4(float a, float b, float c, float d) {
   const float cd = c > d ? c : d;
   return ab > cd ? ab : cd;
 }
-Box box_of(const Quad& q) {
-  return Box{min4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x), max4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x),
-             min4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y), max4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y)};
-}
+
+// Area of a kept gate in which samples are skipped: its grown quad, plus the quad's bounding box.
+// Most samples fall outside every kept gate's box, which is four compares instead of the four
+// cross products of point_in_quad; a point outside the box is outside the convex quad, so the box
+// only short-cuts the exact test.
+struct SkipArea {
+  Quad quad;
+  float x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+
+  static SkipArea of(const Quad& q) {
+    SkipArea a;
+    a.quad = q;
+    a.x0 = min4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x);
+    a.x1 = max4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x);
+    a.y0 = min4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y);
+    a.y1 = max4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y);
+    return a;
+  }
+  bool contains(float x, float y) const {
+    return x >= x0 && x <= x1 && y >= y0 && y <= y1 && point_in_quad(quad, x, y);
+  }
+};
 
 inline bool in_at(const Ctx& c, PointF p) {
   return c.in(round_to_int(p.x), round_to_int(p.y));
@@ -484,8 +495,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
   std::size_t cap = p.n_max_gates;
   if (cap > max_gates) cap = max_gates;
   if (cap > proto::kMaxGates) cap = proto::kMaxGates;
-  Quad skip[proto::kMaxGates];
-  Box skip_box[proto::kMaxGates];
+  SkipArea skip[proto::kMaxGates];
   std::uint8_t masks[proto::kMaxGates];
   std::size_t count = 0;
 
@@ -500,9 +510,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     const float fx = static_cast<float>(x);
     const float fy = static_cast<float>(y);
     bool inside = false;
-    for (std::size_t g = 0; g < count && !inside; ++g) {
-      inside = skip_box[g].contains(fx, fy) && point_in_quad(skip[g], fx, fy);
-    }
+    for (std::size_t g = 0; g < count && !inside; ++g) inside = skip[g].contains(fx, fy);
     if (inside) {
       ++det.stats.skipped_inside;
       continue;
@@ -522,7 +530,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     const Quad q = rect_quad(r, cand.half_thickness + kSkipMargin);
     std::size_t dup = count;
     for (std::size_t k = 0; k < count; ++k) {
-      if (point_in_quad(skip[k], r.cx, r.cy)) {
+      if (skip[k].contains(r.cx, r.cy)) {
         dup = k;
         break;
       }
@@ -530,16 +538,14 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     if (dup < count) {
       if (fit > gates[dup].fitness) {
         gates[dup] = g;
-        skip[dup] = q;
-        skip_box[dup] = box_of(q);
+        skip[dup] = SkipArea::of(q);
         masks[dup] = cand.mask;
         ++det.stats.replaced;
       }
       continue;
     }
     gates[count] = g;
-    skip[count] = q;
-    skip_box[count] = box_of(q);
+    skip[count] = SkipArea::of(q);
     masks[count] = cand.mask;
     ++count;
   }
