@@ -172,17 +172,10 @@ Recording import_image_folder(const fs::path& src, const fs::path& out_dir, doub
     load_gray(p.right, options.width, options.height);
   }
 
-  RecordingInfo info;
-  info.name = options.name.empty() ? fs::absolute(src).lexically_normal().filename().string() : options.name;
-  if (info.name.empty()) info.name = "imported";
-  info.description = options.description.empty()
-                         ? "Imported from the image folder " + src.filename().string()
-                         : options.description;
-  info.citation = options.citation;
-  info.rate_hz = rate_hz;
-  info.width = options.width;
-  info.height = options.height;
-  info.camera = options.camera;
+  std::string name = fs::absolute(src).lexically_normal().filename().string();
+  if (name.empty()) name = "imported";
+  RecordingInfo info = detail::imported_info(options, rate_hz, std::move(name),
+                                             "Imported from the image folder " + src.filename().string());
   info.source = {{"kind", "image-folder"},
                  {"layout", subfolders ? "left/ + right/" : "NAME_L + NAME_R"},
                  {"first", pairs.front().key},
@@ -193,7 +186,7 @@ Recording import_image_folder(const fs::path& src, const fs::path& out_dir, doub
     StereoFrame f;
     f.left = load_gray(pairs[i].left, options.width, options.height);
     f.right = load_gray(pairs[i].right, options.width, options.height);
-    f.t_ns = static_cast<int64_t>(static_cast<double>(i) * 1e9 / rate_hz + 0.5);
+    f.t_ns = detail::import_frame_time_ns(i, rate_hz);
     writer.add(f);
   }
   return writer.finish();

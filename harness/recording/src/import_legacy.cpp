@@ -22,17 +22,10 @@ Recording import_legacy_capture(const fs::path& capture_file, const fs::path& ou
   std::ifstream in(capture_file, std::ios::binary);
   if (!in) throw RecordingError(at + ": cannot open");
 
-  RecordingInfo info;
-  info.name = options.name.empty() ? capture_file.stem().string() : options.name;
-  if (info.name.empty()) info.name = "legacy-capture";
-  info.description = options.description.empty()
-                         ? "Imported from the legacy-format capture " + capture_file.filename().string()
-                         : options.description;
-  info.citation = options.citation;
-  info.rate_hz = rate_hz;
-  info.width = options.width;
-  info.height = options.height;
-  info.camera = options.camera;
+  std::string name = capture_file.stem().string();
+  if (name.empty()) name = "legacy-capture";
+  RecordingInfo info = detail::imported_info(
+      options, rate_hz, std::move(name), "Imported from the legacy-format capture " + capture_file.filename().string());
 
   // The writer (and with it the output directory) comes into being with the first good image, so
   // a capture with none leaves nothing behind.
@@ -41,7 +34,7 @@ Recording import_legacy_capture(const fs::path& capture_file, const fs::path& ou
   LegacyCaptureParser parser(
       [&](StereoFrame&& frame, uint64_t) {
         if (!writer) writer.emplace(out_dir, info);
-        frame.t_ns = static_cast<int64_t>(static_cast<double>(index) * 1e9 / rate_hz + 0.5);
+        frame.t_ns = detail::import_frame_time_ns(index, rate_hz);
         writer->add(frame);
         ++index;
       },

@@ -5,14 +5,37 @@
 #include <filesystem>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <boost/crc.hpp>
 #include <opencv2/core.hpp>
 
+#include "stereohil/recording/import.hpp"
 #include "stereohil/recording/recording.hpp"
+#include "stereohil/recording/writer.hpp"
 
 namespace stereohil::recording::detail {
+
+// An importer's recording info: the options' fields, with the importer's own name and description
+// where the options leave them empty.
+inline RecordingInfo imported_info(const ImportOptions& options, double rate_hz, std::string default_name,
+                                   std::string default_description) {
+  RecordingInfo info;
+  info.name = options.name.empty() ? std::move(default_name) : options.name;
+  info.description = options.description.empty() ? std::move(default_description) : options.description;
+  info.citation = options.citation;
+  info.rate_hz = rate_hz;
+  info.width = options.width;
+  info.height = options.height;
+  info.camera = options.camera;
+  return info;
+}
+
+// Timestamp of frame i of an import at a fixed rate (ns, rounded).
+inline int64_t import_frame_time_ns(size_t i, double rate_hz) {
+  return static_cast<int64_t>(static_cast<double>(i) * 1e9 / rate_hz + 0.5);
+}
 
 // A path as it appears in messages: as the caller gave it, '/'-separated.
 std::string shown(const std::filesystem::path& p);
