@@ -63,64 +63,63 @@ Jitter jitter(std::uint32_t seed, std::uint64_t salt) {
   return {r.uniform(-1, 1), r.uniform(-1, 1), r.uniform(0, 2 * kPi), r.uniform(0, 2 * kPi)};
 }
 
+// n poses at the path parameter a = 0 .. 1 (a = 0 alone when n == 1).
+template <class PoseAt>
+std::vector<Pose> sample_path(std::size_t n, PoseAt pose_at) {
+  std::vector<Pose> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    out.push_back(pose_at(n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0));
+  }
+  return out;
+}
+
 std::vector<Pose> door_approach_path(std::size_t n, std::uint32_t seed) {
   const Jitter j = jitter(seed, 1);
-  std::vector<Pose> out;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+  return sample_path(n, [&](double a) {
     const double x = 7.0 - 4.0 + 3.3 * a;  // 4.0 m to 0.7 m in front of the door
     const double y = 2.5 + 0.25 * j.lateral * (1.0 - 0.7 * a);
     Pose p;
     p.position = {x, y, kFlightAltitudeM + 0.08 * j.height};
     p.yaw = std::atan2(2.5 - y, 7.0 - x) + deg2rad(2.5) * std::sin(2 * kPi * a * 3.0 + j.phase);
     p.roll = deg2rad(1.5) * std::sin(2 * kPi * a * 5.0 + j.phase2);
-    out.push_back(p);
-  }
-  return out;
+    return p;
+  });
 }
 
 std::vector<Pose> wall_sweep_path(std::size_t n, std::uint32_t seed) {
   const Jitter j = jitter(seed, 2);
-  std::vector<Pose> out;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+  return sample_path(n, [&](double a) {
     Pose p;
     p.position = {1.0 + 6.0 * a, 3.5 + 0.2 * j.lateral, kFlightAltitudeM + 0.08 * j.height};
     p.yaw = kPi / 2 + deg2rad(25.0) * std::sin(2 * kPi * a * 2.0 + j.phase);
-    out.push_back(p);
-  }
-  return out;
+    return p;
+  });
 }
 
 std::vector<Pose> corridor_path(std::size_t n, std::uint32_t seed) {
   const Jitter j = jitter(seed, 3);
-  std::vector<Pose> out;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+  return sample_path(n, [&](double a) {
     const double w = 2 * kPi * a * 2.5 + j.phase;
     Pose p;
     p.position = {1.0 + 8.0 * a, 0.9 + 0.12 * std::sin(w), kFlightAltitudeM + 0.08 * j.height};
     // Heading follows the weave (its slope) plus a small independent wobble.
     const double slope = 0.12 * std::cos(w) * 2 * kPi * 2.5 / 8.0;
     p.yaw = std::atan(slope) + deg2rad(3.0) * std::sin(2 * kPi * a * 4.0 + j.phase2);
-    out.push_back(p);
-  }
-  return out;
+    return p;
+  });
 }
 
 std::vector<Pose> gate_approach_path(std::size_t n, std::uint32_t seed) {
   const Jitter j = jitter(seed, 4);
-  std::vector<Pose> out;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+  return sample_path(n, [&](double a) {
     Pose p;
     const double x = kArenaGateX + 0.5 * j.lateral * (1.0 - a);
     const double y = kArenaGateY - 5.0 + 4.5 * a;  // 5.0 m to 0.5 m in front of the gate
     p.position = {x, y, kFlightAltitudeM + 0.08 * j.height};
     p.yaw = std::atan2(kArenaGateY - y, kArenaGateX - x) + deg2rad(2.0) * std::sin(2 * kPi * a * 3.0 + j.phase);
-    out.push_back(p);
-  }
-  return out;
+    return p;
+  });
 }
 
 const std::vector<SceneInfo>& infos() {
