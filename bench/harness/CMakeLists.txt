@@ -1,5 +1,5 @@
 # Host-side harness benchmarks.
-add_executable(bench_store bench_store.cpp)
+add_executable(bench_store bench_store.cc)
 target_compile_features(bench_store PRIVATE cxx_std_20)
 target_link_libraries(bench_store PRIVATE stereohil::store benchmark::benchmark)
 stereohil_host_warnings(bench_store)

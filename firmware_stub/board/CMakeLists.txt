@@ -36,9 +36,9 @@ set(STEREOHIL_HSE_HZ 8000000 CACHE STRING "Real board: crystal frequency (PLL in
 
 # ---- the shared sources, exactly as the host builds them ---------------------------------
 file(GLOB _protocol_src CONFIGURE_DEPENDS ${STEREOHIL_ROOT}/protocol/src/*.cc)
-file(GLOB _core_src CONFIGURE_DEPENDS ${STEREOHIL_ROOT}/firmware_stub/core/src/*.cpp)
+file(GLOB _core_src CONFIGURE_DEPENDS ${STEREOHIL_ROOT}/firmware_stub/core/src/*.cc)
 # The host and test backends of the timing facade; the board's are in src/clock_*.cc.
-list(FILTER _core_src EXCLUDE REGEX "/board_clock_(host|fake)\\.cpp$")
+list(FILTER _core_src EXCLUDE REGEX "/board_clock_(host|fake)\\.cc$")
 file(GLOB _endpoint_src CONFIGURE_DEPENDS ${STEREOHIL_ROOT}/firmware_stub/endpoint/src/*.cc)
 
 add_library(fw_protocol STATIC ${_protocol_src})

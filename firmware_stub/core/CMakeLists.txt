@@ -1,14 +1,14 @@
 # The firmware vision and control core: freestanding C++17, identical sources for the host stub,
 # the emulated STM32F405 and the real board.
 add_library(stereohil_core STATIC
-  src/control.cpp
-  src/droplet.cpp
-  src/fmath.cpp
-  src/image.cpp
-  src/params.cpp
-  src/pipeline.cpp
-  src/snake_gate.cpp
-  src/stereo.cpp)
+  src/control.cc
+  src/droplet.cc
+  src/fmath.cc
+  src/image.cc
+  src/params.cc
+  src/pipeline.cc
+  src/snake_gate.cc
+  src/stereo.cc)
 add_library(stereohil::core ALIAS stereohil_core)
 # Header-only use of the protocol's messages.h / span.h / status.h: no codec is needed here, and
 # the stereohil_protocol target is not required to exist.
@@ -27,12 +27,12 @@ if(NOT STEREOHIL_SANITIZE)
 endif()
 
 # Timing facade backends (board_clock.h); link exactly one.
-add_library(stereohil_core_clock_host STATIC src/board_clock_host.cpp)
+add_library(stereohil_core_clock_host STATIC src/board_clock_host.cc)
 add_library(stereohil::core_clock_host ALIAS stereohil_core_clock_host)
 target_link_libraries(stereohil_core_clock_host PUBLIC stereohil_core)
 stereohil_strict_warnings(stereohil_core_clock_host)
 
-add_library(stereohil_core_clock_fake STATIC src/board_clock_fake.cpp)
+add_library(stereohil_core_clock_fake STATIC src/board_clock_fake.cc)
 add_library(stereohil::core_clock_fake ALIAS stereohil_core_clock_fake)
 target_link_libraries(stereohil_core_clock_fake PUBLIC stereohil_core)
 stereohil_strict_warnings(stereohil_core_clock_fake)

@@ -5,7 +5,7 @@
 #include <exception>
 
 #include "cli.h"
-#include "stereohil/store/store.hpp"
+#include "stereohil/store/store.h"
 
 constexpr const char* PROGRAM_NAME = "stereohil";
 

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "cli.h"
-#include "stereohil/store/store.hpp"
+#include "stereohil/store/store.h"
 #include "stereohil/world/closed_loop.h"
 #include "stereohil/world/json.h"
 #include "stereohil/world/plot.h"

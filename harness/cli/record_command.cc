@@ -8,7 +8,7 @@
 
 #include "cli.h"
 #include "stereohil/core/pipeline.h"
-#include "stereohil/recording/writer.hpp"
+#include "stereohil/recording/writer.h"
 #include "stereohil/session/source.h"
 
 namespace stereohil::cli {

@@ -14,7 +14,7 @@
 #include "stereohil/session/config.h"
 #include "stereohil/session/session.h"
 #include "stereohil/session/source.h"
-#include "stereohil/store/store.hpp"
+#include "stereohil/store/store.h"
 #include "stereohil/transport/qemu.h"
 #include "stereohil/transport/transports.h"
 

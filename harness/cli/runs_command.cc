@@ -3,7 +3,7 @@
 #include <iostream>
 
 #include "cli.h"
-#include "stereohil/store/store.hpp"
+#include "stereohil/store/store.h"
 
 namespace stereohil::cli {
 namespace {

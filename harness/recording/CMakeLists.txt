@@ -3,14 +3,14 @@
 find_package(Boost 1.74 REQUIRED)  # header-only: Boost.CRC for the content fingerprint
 
 add_library(stereohil_recording
-  src/content_hash.cpp
-  src/import_folder.cpp
-  src/import_legacy.cpp
-  src/legacy_capture.cpp
-  src/manifest.cpp
-  src/png.cpp
-  src/recording.cpp
-  src/writer.cpp
+  src/content_hash.cc
+  src/import_folder.cc
+  src/import_legacy.cc
+  src/legacy_capture.cc
+  src/manifest.cc
+  src/png.cc
+  src/recording.cc
+  src/writer.cc
 )
 add_library(stereohil::recording ALIAS stereohil_recording)
 target_include_directories(stereohil_recording PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -21,7 +21,7 @@ target_link_libraries(stereohil_recording
 stereohil_host_warnings(stereohil_recording)
 
 # Regenerates the shipped Middlebury-derived recordings (see recordings/README.md).
-add_executable(stereohil-make-recordings tools/make_recordings.cpp)
+add_executable(stereohil-make-recordings tools/make_recordings.cc)
 target_compile_features(stereohil-make-recordings PRIVATE cxx_std_20)
 target_link_libraries(stereohil-make-recordings PRIVATE stereohil::recording
   opencv_core opencv_imgproc opencv_imgcodecs fmt::fmt)

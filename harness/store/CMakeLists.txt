@@ -1,9 +1,9 @@
 # The runs database (SQLite): schema, migrations, batched writer. See SCHEMA.md.
 add_library(stereohil_store
-  src/process.cpp
-  src/schema.cpp
-  src/sqlite.cpp
-  src/store.cpp)
+  src/process.cc
+  src/schema.cc
+  src/sqlite.cc
+  src/store.cc)
 add_library(stereohil::store ALIAS stereohil_store)
 target_include_directories(stereohil_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(stereohil_store PUBLIC cxx_std_20)

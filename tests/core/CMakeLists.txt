@@ -1,13 +1,13 @@
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 
 add_executable(core_tests
-  test_control.cc
-  test_droplet.cc
-  test_middlebury.cc
-  test_memory.cc
-  test_pipeline.cc
-  test_snake_gate.cc
-  test_stereo.cc)
+  control_test.cc
+  droplet_test.cc
+  middlebury_test.cc
+  memory_test.cc
+  pipeline_test.cc
+  snake_gate_test.cc
+  stereo_test.cc)
 target_link_libraries(core_tests PRIVATE stereohil_core stereohil_core_clock_fake GTest::gtest_main
   opencv_core opencv_imgcodecs)
 target_include_directories(core_tests PRIVATE ${OpenCV_INCLUDE_DIRS})

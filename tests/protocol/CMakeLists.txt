@@ -16,12 +16,12 @@ add_custom_target(protocol_golden_regen
   VERBATIM)
 
 add_executable(protocol_tests
-  test_cobs.cc
-  test_codec.cc
-  test_crc.cc
-  test_decoder.cc
-  test_golden.cc
-  test_schema.cc
+  cobs_test.cc
+  codec_test.cc
+  crc_test.cc
+  decoder_test.cc
+  golden_test.cc
+  schema_test.cc
 )
 target_link_libraries(protocol_tests PRIVATE stereohil::protocol GTest::gtest_main)
 target_compile_definitions(protocol_tests PRIVATE

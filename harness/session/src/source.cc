@@ -3,7 +3,7 @@
 #include <cmath>
 #include <limits>
 
-#include "stereohil/recording/recording.hpp"
+#include "stereohil/recording/recording.h"
 #include "stereohil/session/accuracy.h"
 #include "stereohil/world/closed_loop.h"
 #include "stereohil/world/json.h"

@@ -4,13 +4,13 @@ find_package(Boost 1.74 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_executable(recording_tests
-  test_bad_recordings.cpp
-  test_content_hash.cpp
-  test_import_folder.cpp
-  test_legacy_capture.cpp
-  test_shipped_recordings.cpp
-  test_writer.cpp
-  test_util.cpp
+  bad_recordings_test.cc
+  content_hash_test.cc
+  import_folder_test.cc
+  legacy_capture_test.cc
+  shipped_recordings_test.cc
+  writer_test.cc
+  test_util.cc
 )
 target_compile_features(recording_tests PRIVATE cxx_std_20)
 # The tests also check internals (the CRC known answer), hence the private include directory.

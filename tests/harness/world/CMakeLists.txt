@@ -1,10 +1,10 @@
 add_executable(world_tests
-  test_camera_truth.cc
-  test_render.cc
-  test_vehicle.cc
-  test_closed_loop.cc
-  test_scenes.cc
-  test_core_in_loop.cc
+  camera_truth_test.cc
+  render_test.cc
+  vehicle_test.cc
+  closed_loop_test.cc
+  scenes_test.cc
+  core_in_loop_test.cc
 )
 target_compile_features(world_tests PRIVATE cxx_std_20)
 target_link_libraries(world_tests PRIVATE stereohil::world opencv_core GTest::gtest GTest::gtest_main)

@@ -6,7 +6,7 @@
 // layout therefore changes the hash, and a host and a board built from different layouts refuse
 // to talk (PROTOCOL.md, "Handshake").
 //
-// tests/protocol/test_schema.cc pins the current value, so such a change fails CI until the pin
+// tests/protocol/schema_test.cc pins the current value, so such a change fails CI until the pin
 // (and PROTOCOL.md, which quotes text and hash) is updated deliberately.
 #pragma once
 #include <cstddef>

@@ -26,7 +26,7 @@ struct DisparityMap {
 
 // Working memory of the matcher (about 17.5 KiB), kept by the caller so that the core has no
 // hidden static state: the absolute differences of the five window rows for every pixel and
-// disparity, and their per-column sums (see stereo.cpp). Contents between calls do not matter.
+// disparity, and their per-column sums (see stereo.cc). Contents between calls do not matter.
 constexpr int kWindowRows = 2 * kSadRadius + 1;
 constexpr int kLanes = kMaxDisparityRange;  // disparities min_disparity + 0 .. + 19, 4 per word
 struct StereoWorkspace {

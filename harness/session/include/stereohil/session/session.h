@@ -24,7 +24,7 @@
 #include "stereohil/protocol/frame.h"
 #include "stereohil/protocol/messages.h"
 #include "stereohil/session/source.h"
-#include "stereohil/store/store.hpp"
+#include "stereohil/store/store.h"
 #include "stereohil/transport/byte_stream.h"
 
 namespace stereohil::session {

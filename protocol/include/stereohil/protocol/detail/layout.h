@@ -94,7 +94,7 @@ static_assert(raw_value(ErrorCode::kBadFrame) == 1 && raw_value(ErrorCode::kBadV
 
 // Tripwire for fields added to messages.h but not to a Layout<> below (C++17 cannot enumerate
 // members). If one of these fires: add the field to the Layout in wire order, regenerate the
-// golden vectors, and bump the pinned schema hash in tests/protocol/test_schema.cc.
+// golden vectors, and bump the pinned schema hash in tests/protocol/schema_test.cc.
 static_assert(sizeof(Hello) == 16, "Hello changed: update Layout<Hello>");
 static_assert(sizeof(BoardInfo) == 96, "BoardInfo changed: update Layout<BoardInfo>");
 static_assert(sizeof(AlgorithmParams) == 100, "AlgorithmParams changed: update its Layout");

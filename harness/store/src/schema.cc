@@ -1,0 +1,194 @@
+#include "schema.h"
+
+namespace stereohil::store::detail {
+
+namespace {
+
+// Version 1: the initial schema. See SCHEMA.md for units and clock domains of every column.
+constexpr std::string_view kV1 = R"sql(
+CREATE TABLE runs (
+  id                      INTEGER PRIMARY KEY,
+  uuid                    TEXT NOT NULL UNIQUE,
+  label                   TEXT NOT NULL DEFAULT '',
+  status                  TEXT NOT NULL CHECK (status IN ('running','completed','aborted','failed')),
+  started_at              TEXT NOT NULL,
+  started_unix_ns         INTEGER NOT NULL,
+  ended_at                TEXT,
+  ended_unix_ns           INTEGER,
+  stereohil_version       TEXT NOT NULL DEFAULT '',
+  git_sha                 TEXT NOT NULL DEFAULT '',
+  board_json              TEXT NOT NULL DEFAULT '{}',
+  transport               TEXT NOT NULL DEFAULT '',
+  transport_settings_json TEXT NOT NULL DEFAULT '{}',
+  source                  TEXT NOT NULL DEFAULT '',
+  source_hash             TEXT NOT NULL DEFAULT '',
+  config_json             TEXT NOT NULL DEFAULT '{}',
+  host                    TEXT NOT NULL DEFAULT '',
+  rate                    TEXT NOT NULL DEFAULT '',
+  deadline_ms             REAL NOT NULL DEFAULT 0,
+  board_time_unit         TEXT NOT NULL DEFAULT '',
+  budget_per_frame        REAL NOT NULL DEFAULT 0,
+  summary_json            TEXT,
+  pid                     INTEGER NOT NULL,
+  pid_host                TEXT NOT NULL,
+  pid_start_ticks         INTEGER,
+  boot_id                 TEXT
+);
+CREATE INDEX runs_status ON runs(status);
+
+CREATE TABLE frames (
+  run_id                  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  frame_seq               INTEGER NOT NULL,
+  source_index            INTEGER NOT NULL,
+  t_send_start_ns         INTEGER NOT NULL,
+  t_send_end_ns           INTEGER NOT NULL,
+  t_result_ns             INTEGER,
+  board_rx                INTEGER,
+  board_done              INTEGER,
+  stage_stereo            INTEGER,
+  stage_droplet           INTEGER,
+  stage_snake_gate        INTEGER,
+  stage_control           INTEGER,
+  stack_high_water_bytes  INTEGER,
+  evaluated               INTEGER NOT NULL DEFAULT 0,
+  matched                 INTEGER NOT NULL DEFAULT 0,
+  gate_count              INTEGER NOT NULL DEFAULT 0,
+  door                    INTEGER NOT NULL DEFAULT 0 CHECK (door IN (0,1)),
+  deadline_missed         INTEGER NOT NULL DEFAULT 0 CHECK (deadline_missed IN (0,1)),
+  pacing_error_ms         REAL,
+  PRIMARY KEY (run_id, frame_seq)
+) WITHOUT ROWID;
+
+CREATE TABLE gates (
+  run_id                  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  frame_seq               INTEGER NOT NULL,
+  idx                     INTEGER NOT NULL,
+  is_door                 INTEGER NOT NULL DEFAULT 0 CHECK (is_door IN (0,1)),
+  cx                      REAL NOT NULL,
+  cy                      REAL NOT NULL,
+  half_width              REAL NOT NULL,
+  half_height             REAL NOT NULL,
+  theta                   REAL NOT NULL,
+  fitness                 REAL NOT NULL,
+  sides                   INTEGER NOT NULL,
+  bearing_rad             REAL NOT NULL,
+  elevation_rad           REAL NOT NULL,
+  width_rad               REAL NOT NULL,
+  height_rad              REAL NOT NULL,
+  PRIMARY KEY (run_id, frame_seq, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE controls (
+  run_id                  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  frame_seq               INTEGER NOT NULL,
+  droplet_turn_rate       REAL NOT NULL,
+  droplet_phase           INTEGER NOT NULL,
+  low_texture             INTEGER NOT NULL CHECK (low_texture IN (0,1)),
+  turn_direction          INTEGER NOT NULL,
+  points_inside           INTEGER NOT NULL,
+  matches_left            INTEGER NOT NULL,
+  matches_right           INTEGER NOT NULL,
+  turn_rate               REAL NOT NULL,
+  heading_setpoint        REAL NOT NULL,
+  state                   INTEGER NOT NULL,
+  PRIMARY KEY (run_id, frame_seq)
+) WITHOUT ROWID;
+
+CREATE TABLE events (
+  id                      INTEGER PRIMARY KEY,
+  run_id                  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  t_ns                    INTEGER NOT NULL,
+  kind                    TEXT NOT NULL,
+  level                   TEXT NOT NULL,
+  text                    TEXT NOT NULL
+);
+CREATE INDEX events_run ON events(run_id, t_ns);
+
+CREATE TABLE link_stats (
+  id                      INTEGER PRIMARY KEY,
+  run_id                  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  t_ns                    INTEGER NOT NULL,
+  side                    TEXT NOT NULL CHECK (side IN ('host','board')),
+  frames_ok               INTEGER NOT NULL,
+  bytes_received          INTEGER NOT NULL,
+  bytes_sent              INTEGER NOT NULL,
+  frames_sent             INTEGER NOT NULL,
+  rejected_cobs           INTEGER NOT NULL,
+  rejected_short          INTEGER NOT NULL,
+  rejected_oversize       INTEGER NOT NULL,
+  rejected_crc            INTEGER NOT NULL,
+  rejected_version        INTEGER NOT NULL,
+  rejected_type           INTEGER NOT NULL,
+  rejected_length         INTEGER NOT NULL,
+  rejected_payload        INTEGER NOT NULL,
+  frames_dropped          INTEGER NOT NULL
+);
+CREATE INDEX link_stats_run ON link_stats(run_id, t_ns);
+
+-- Latency is (t_result_ns - t_send_start_ns) / 1e6 over answered frames, both host steady clock.
+-- Nearest-rank percentiles: the p-th percentile of n sorted values is the one at rank
+-- ceil(p * n / 100), written as (p * n + 99) / 100 in integer arithmetic because the math
+-- functions (ceil) are a compile-time option of SQLite.
+-- Every figure is a subquery correlated on the run: a `WHERE run_id = ?` on the view then touches
+-- only that run's frames (a primary-key range), where joins against per-run aggregates would
+-- aggregate the whole frames table first (seconds on a million frames).
+CREATE VIEW run_summary AS
+SELECT r.id AS run_id,
+       r.uuid AS uuid,
+       r.status AS status,
+       r.label AS label,
+       r.started_at AS started_at,
+       (SELECT count(*) FROM frames f WHERE f.run_id = r.id) AS frames,
+       (SELECT count(*) FROM frames f WHERE f.run_id = r.id AND f.t_result_ns IS NOT NULL) AS results,
+       (SELECT count(*) FROM frames f WHERE f.run_id = r.id AND f.t_result_ns IS NULL) AS lost,
+       (SELECT MAX(CASE WHEN rnk = (50 * n + 99) / 100 THEN ms END) FROM (
+          SELECT (t_result_ns - t_send_start_ns) / 1e6 AS ms,
+                 ROW_NUMBER() OVER (ORDER BY t_result_ns - t_send_start_ns) AS rnk,
+                 COUNT(*) OVER () AS n
+          FROM frames f WHERE f.run_id = r.id AND f.t_result_ns IS NOT NULL)) AS latency_p50_ms,
+       (SELECT MAX(CASE WHEN rnk = (95 * n + 99) / 100 THEN ms END) FROM (
+          SELECT (t_result_ns - t_send_start_ns) / 1e6 AS ms,
+                 ROW_NUMBER() OVER (ORDER BY t_result_ns - t_send_start_ns) AS rnk,
+                 COUNT(*) OVER () AS n
+          FROM frames f WHERE f.run_id = r.id AND f.t_result_ns IS NOT NULL)) AS latency_p95_ms,
+       (SELECT MAX(CASE WHEN rnk = (99 * n + 99) / 100 THEN ms END) FROM (
+          SELECT (t_result_ns - t_send_start_ns) / 1e6 AS ms,
+                 ROW_NUMBER() OVER (ORDER BY t_result_ns - t_send_start_ns) AS rnk,
+                 COUNT(*) OVER () AS n
+          FROM frames f WHERE f.run_id = r.id AND f.t_result_ns IS NOT NULL)) AS latency_p99_ms,
+       (SELECT MAX(t_result_ns - t_send_start_ns) / 1e6 FROM frames f
+          WHERE f.run_id = r.id AND f.t_result_ns IS NOT NULL) AS latency_max_ms,
+       (SELECT count(*) FROM frames f WHERE f.run_id = r.id AND f.deadline_missed = 1) AS deadline_misses,
+       (SELECT count(*) FROM frames f WHERE f.run_id = r.id AND f.door = 1) AS doors_detected,
+       r.ended_at AS ended_at,
+       r.transport AS transport,
+       r.source AS source
+FROM runs r;
+)sql";
+
+// Version 2: the simulated vehicle's path of closed-loop runs (world frame, metres, radians).
+constexpr std::string_view kV2 = R"sql(
+CREATE TABLE trajectory (
+  run_id                  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  frame_seq               INTEGER NOT NULL,
+  t_s                     REAL NOT NULL,
+  x                       REAL NOT NULL,
+  y                       REAL NOT NULL,
+  z                       REAL NOT NULL,
+  yaw                     REAL NOT NULL,
+  attempt                 INTEGER NOT NULL,
+  held                    INTEGER NOT NULL,
+  state                   INTEGER NOT NULL,
+  command_rps             REAL NOT NULL,
+  PRIMARY KEY (run_id, frame_seq)
+) WITHOUT ROWID;
+)sql";
+
+}  // namespace
+
+const std::vector<std::string_view>& migrations() {
+  static const std::vector<std::string_view> steps = {kV1, kV2};
+  return steps;
+}
+
+}  // namespace stereohil::store::detail
