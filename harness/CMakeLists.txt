@@ -1,13 +1,20 @@
-# Host-only side: C++20 is allowed here.
+# Host-only side: C++20 is allowed here. Modules in data-path order (docs/DESIGN.md "Data path").
 find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Threads REQUIRED)
 
-add_subdirectory(store)
+add_subdirectory(board_spec)
+add_subdirectory(stats)
+add_subdirectory(protocol_json)
+add_subdirectory(frame)
 add_subdirectory(recording)
 add_subdirectory(world)
+add_subdirectory(source)
 add_subdirectory(transport)
 add_subdirectory(session)
+add_subdirectory(store)
+add_subdirectory(report)
+add_subdirectory(run)
 add_subdirectory(cli)

@@ -7,7 +7,7 @@ stereohil_host_warnings(bench_store)
 # Harness cost per frame (encode, write, parse, match, store) against an instant board.
 add_executable(bench_session bench_session.cc)
 target_compile_features(bench_session PRIVATE cxx_std_20)
-target_link_libraries(bench_session PRIVATE stereohil_session benchmark::benchmark)
+target_link_libraries(bench_session PRIVATE stereohil_run stereohil_session stereohil_transport stereohil_core_clock_host benchmark::benchmark)
 stereohil_host_warnings(bench_session)
 
 # Synthetic world: rendered stereo pairs per second on one core.

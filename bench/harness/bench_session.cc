@@ -11,45 +11,36 @@
 #include "stereohil/protocol/codec.h"
 #include "stereohil/protocol/decoder.h"
 #include "stereohil/protocol/schema.h"
+#include "stereohil/run/recorder.h"
 #include "stereohil/session/session.h"
+#include "stereohil/transport/inproc.h"
 
 namespace {
 namespace proto = stereohil::proto;
 namespace asio = boost::asio;
 
-class InstantBoard final : public stereohil::transport::ByteStream {
+// A board that answers every message at once without any vision: the far end of the same
+// in-memory stream the tests use, so only the harness is measured.
+class InstantBoard final : public stereohil::transport::InprocPeer {
  public:
   explicit InstantBoard(asio::io_context& io)
-      : io_(io), buffer_(proto::kMaxEncodedFrame), decoder_(proto::ByteSpan(buffer_.data(), buffer_.size())) {
+      : stream_(io, {}), buffer_(proto::kMaxEncodedFrame), decoder_(proto::ByteSpan(buffer_.data(), buffer_.size())) {
     result_.gate_count = 3;
     result_.door_valid = 1;
+    stream_.attach(this);
   }
-  asio::any_io_executor get_executor() override { return io_.get_executor(); }
-  void async_read_some(asio::mutable_buffer b, Handler h) override {
-    read_ = std::move(h);
-    read_buf_ = b;
-    deliver();
+  stereohil::transport::InprocStream& stream() { return stream_; }
+  void receive(const std::uint8_t* data, std::size_t size) override {
+    decoder_.feed(proto::ConstByteSpan(data, size), [&](const proto::Frame& f) { answer(f); });
   }
-  void async_write(asio::const_buffer b, Handler h) override {
-    decoder_.feed(proto::ConstByteSpan(static_cast<const std::uint8_t*>(b.data()), b.size()),
-                  [&](const proto::Frame& f) { answer(f); });
-    asio::post(io_, [h = std::move(h), n = b.size()] { h({}, n); });
-  }
-  void close() override {
-    if (read_) asio::post(io_, [h = std::move(read_)] { h(asio::error::operation_aborted, 0); });
-    read_ = nullptr;
-  }
-  stereohil::transport::LinkInfo link() const override { return {"memory", std::nullopt, "memory"}; }
-  nlohmann::json settings() const override { return {}; }
+  std::size_t results_sent() const override { return results_; }
 
  private:
   template <typename M>
   void send(const M& m) {
-    std::vector<std::uint8_t> out(proto::max_frame_size<M>() + 16);
     std::size_t n = 0;
-    proto::encode_frame(m, seq_++, proto::kFlagFromBoard, proto::ByteSpan(out.data(), out.size()), &n);
-    inbound_.insert(inbound_.end(), out.begin(), out.begin() + static_cast<std::ptrdiff_t>(n));
-    deliver();
+    proto::encode_frame(m, seq_++, proto::kFlagFromBoard, proto::ByteSpan(out_.data(), out_.size()), &n);
+    stream_.from_board(out_.data(), n);
   }
   void answer(const proto::Frame& f) {
     switch (f.header.type) {
@@ -70,6 +61,7 @@ class InstantBoard final : public stereohil::transport::ByteStream {
         proto::FramePair pair;
         proto::decode(f, &pair);
         result_.frame_seq = pair.frame_seq;
+        ++results_;
         send(result_);
         break;
       }
@@ -80,25 +72,16 @@ class InstantBoard final : public stereohil::transport::ByteStream {
         break;
     }
   }
-  void deliver() {
-    if (!read_ || inbound_.empty()) return;
-    const std::size_t n = std::min(inbound_.size(), read_buf_.size());
-    std::copy(inbound_.begin(), inbound_.begin() + static_cast<std::ptrdiff_t>(n), static_cast<std::uint8_t*>(read_buf_.data()));
-    inbound_.erase(inbound_.begin(), inbound_.begin() + static_cast<std::ptrdiff_t>(n));
-    asio::post(io_, [h = std::move(read_), n] { h({}, n); });
-    read_ = nullptr;
-  }
-  asio::io_context& io_;
+  stereohil::transport::InprocStream stream_;
   std::vector<std::uint8_t> buffer_;
+  std::vector<std::uint8_t> out_ = std::vector<std::uint8_t>(proto::kMaxEncodedFrame);
   proto::StreamDecoder decoder_;
-  std::deque<std::uint8_t> inbound_;
-  Handler read_;
-  asio::mutable_buffer read_buf_;
   proto::Result result_;
   std::uint32_t seq_ = 0;
+  std::size_t results_ = 0;
 };
 
-class Frames final : public stereohil::session::FrameSource {
+class Frames final : public stereohil::source::FrameSource {
  public:
   Frames() {
     frame_.left.assign(proto::kImagePixels, 100);
@@ -108,10 +91,10 @@ class Frames final : public stereohil::session::FrameSource {
   std::string content_hash() const override { return "0"; }
   double native_rate_hz() const override { return 26; }
   std::size_t size() const override { return 1; }
-  const stereohil::session::SourceFrame& frame(std::size_t) override { return frame_; }
+  const stereohil::frame::StereoFrame& frame(std::size_t) override { return frame_; }
 
  private:
-  stereohil::session::SourceFrame frame_;
+  stereohil::frame::StereoFrame frame_;
 };
 
 void BM_HarnessPerFrame(benchmark::State& state) {
@@ -122,15 +105,17 @@ void BM_HarnessPerFrame(benchmark::State& state) {
     state.PauseTiming();
     std::filesystem::remove(db_path);
     auto store = stereohil::store::Store::open(db_path.string());
-    const auto run_id = store->begin_run({});
+    stereohil::run::Recorder recorder(*store);
     asio::io_context io;
     InstantBoard board(io);
     stereohil::session::SessionOptions options;
     options.rate_mode = stereohil::session::RateMode::kMax;
     options.frames = frames;
     state.ResumeTiming();
-    stereohil::session::Session session(io, board, source, *store, run_id, options);
+    stereohil::session::Session session(io, board.stream(), source, recorder, options);
+    recorder.on_start({});
     const auto outcome = session.run();
+    recorder.on_end(outcome);
     store->flush();  // storage is part of the cost, even though it runs on the writer thread
     if (outcome.results_received != frames) state.SkipWithError("frames lost");
   }

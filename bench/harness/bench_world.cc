@@ -1,5 +1,5 @@
-// Synthetic world throughput: rendered stereo pairs per second on one core (SPEC §6 asks for
-// well over 1,000), with and without the per-frame truth, and one closed-loop step.
+// Synthetic world throughput: rendered stereo pairs per second on one core, with and without the
+// per-frame truth, and one closed-loop step.
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -39,7 +39,7 @@ void BM_RenderFrameWithTruth(benchmark::State& state) {
   SyntheticSequence seq("wall-sweep", 1);
   std::size_t i = 0;
   for (auto _ : state) {
-    StereoFrame f = seq.frame(i % seq.size());
+    RenderedPair f = seq.frame(i % seq.size());
     benchmark::DoNotOptimize(f.left.data());
     ++i;
   }

@@ -1,6 +1,6 @@
 # Static memory per region of a firmware image, from the linker's symbols (ld/sections.ld).
 #   cmake -DELF=stereohil-fw-board.elf -DNM=arm-none-eabi-nm [-DCHECK=ON] -P memory_report.cmake
-# Prints one line; with CHECK=ON fails unless the SPEC §2 budget holds: frame buffers in SRAM,
+# Prints one line; with CHECK=ON fails unless the memory budget (docs/DESIGN.md "Budgets") holds: frame buffers in SRAM,
 # static data + stack within 128 KiB SRAM + 64 KiB CCM. Issue 6's goal (<= 96 KiB SRAM with the
 # frame buffers, <= 48 KiB CCM) is printed next to it; GOAL=ON makes it binding too.
 if(NOT ELF OR NOT NM)
@@ -73,7 +73,7 @@ if(CHECK)
     message(FATAL_ERROR "${_name}: ${dma} B of DMA-reachable frame buffers, expected two frame pairs (>= 49152)")
   endif()
   if(ram GREATER 131072 OR ccm GREATER 65536)
-    message(FATAL_ERROR "${_name}: over the SPEC §2 memory budget")
+    message(FATAL_ERROR "${_name}: over the memory budget (128 KiB SRAM, 64 KiB CCM)")
   endif()
   if(GOAL AND (ram GREATER goal_ram OR ccm GREATER goal_ccm))
     message(FATAL_ERROR "${_name}: over issue 6's goal: ${_goal}")

@@ -26,13 +26,14 @@ if(NOT STEREOHIL_SANITIZE)
   target_compile_options(stereohil_core PRIVATE -fstack-usage)
 endif()
 
-# Timing facade backends (board_clock.h); link exactly one.
-add_library(stereohil_core_clock_host STATIC src/board_clock_host.cc)
+# Timing facade backends (board_clock.h); link exactly one. Object libraries, so their symbols
+# resolve the core and endpoint archives wherever the linker meets them.
+add_library(stereohil_core_clock_host OBJECT src/board_clock_host.cc)
 add_library(stereohil::core_clock_host ALIAS stereohil_core_clock_host)
 target_link_libraries(stereohil_core_clock_host PUBLIC stereohil_core)
 stereohil_strict_warnings(stereohil_core_clock_host)
 
-add_library(stereohil_core_clock_fake STATIC src/board_clock_fake.cc)
+add_library(stereohil_core_clock_fake OBJECT src/board_clock_fake.cc)
 add_library(stereohil::core_clock_fake ALIAS stereohil_core_clock_fake)
 target_link_libraries(stereohil_core_clock_fake PUBLIC stereohil_core)
 stereohil_strict_warnings(stereohil_core_clock_fake)

@@ -4,7 +4,9 @@ target_compile_features(stereohil PRIVATE cxx_std_20)
 target_compile_definitions(stereohil PRIVATE
   STEREOHIL_VERSION="${PROJECT_VERSION}" STEREOHIL_GIT_SHA="${STEREOHIL_GIT_SHA}")
 target_link_libraries(stereohil PRIVATE
-  stereohil_session stereohil_store stereohil_recording stereohil_world stereohil_transport stereohil_core stereohil_core_clock_host
-  CLI11::CLI11 fmt::fmt ${OpenCV_LIBS})
+  stereohil_run stereohil_report stereohil_source stereohil_store stereohil_recording stereohil_world
+  stereohil_transport stereohil_core CLI11::CLI11 fmt::fmt ${OpenCV_LIBS}
+  # The core's clock backend last: it resolves what the endpoint and core libraries ask for.
+  stereohil_core_clock_host)
 target_include_directories(stereohil PRIVATE ${OpenCV_INCLUDE_DIRS})
 stereohil_host_warnings(stereohil)

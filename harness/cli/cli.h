@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "stereohil/run/run.h"
+
 #ifndef STEREOHIL_VERSION
 #define STEREOHIL_VERSION "0.0.0"
 #endif
@@ -23,17 +25,9 @@ struct InputError : std::runtime_error {
 };
 
 struct RunArgs {
-  std::string board = "stub";
-  std::string source;
-  std::size_t frames = 0;
-  std::string rate = "26";
-  std::string config;
-  std::string label;
+  run::RunSpec spec;
   bool json = false;
   std::string db;
-  // Cycles per instruction used to judge an emulated board's instruction counts against the
-  // 6,461,538-cycle budget, until it is calibrated on a real board.
-  double cpi = 1.4;
 };
 
 struct RecordArgs {

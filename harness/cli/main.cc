@@ -24,16 +24,16 @@ int main(int argc, char** argv) {
 
   RunArgs run;
   auto* run_cmd = app.add_subcommand("run", "stream a source to a board and store the run");
-  run_cmd->add_option("--board", run.board, "stub | serial:PATH[@BAUD] | tcp:HOST:PORT (qemu, usb: later)")
+  run_cmd->add_option("--board", run.spec.board, "stub | qemu[:ELF] | serial:PATH[@BAUD] | tcp:HOST:PORT | inproc")
       ->capture_default_str();
-  run_cmd->add_option("--source", run.source,
+  run_cmd->add_option("--source", run.spec.source,
                       "recording:DIR | synthetic:SCENE[,seed=N] | closed-loop:SCENARIO[,seed=N]")->required();
-  run_cmd->add_option("--frames", run.frames, "frames to send (default: one pass; more loops the source)")
+  run_cmd->add_option("--frames", run.spec.frames, "frames to send (default: one pass; more loops the source)")
       ->check(CLI::Range(std::size_t{1}, std::size_t{100000000}));
-  run_cmd->add_option("--rate", run.rate, "26 | HZ | max | lockstep")->capture_default_str();
-  run_cmd->add_option("--config", run.config, "algorithm parameters, JSON (defaults: the paper's)");
-  run_cmd->add_option("--label", run.label, "free text stored with the run");
-  run_cmd->add_option("--cpi", run.cpi,
+  run_cmd->add_option("--rate", run.spec.rate, "26 | HZ | max | lockstep")->capture_default_str();
+  run_cmd->add_option("--config", run.spec.config_file, "algorithm parameters, JSON (defaults: the paper's)");
+  run_cmd->add_option("--label", run.spec.label, "free text stored with the run");
+  run_cmd->add_option("--cpi", run.spec.cpi,
                       "cycles per instruction for judging emulator instruction counts against the cycle budget")
       ->check(CLI::Range(0.5, 10.0))
       ->capture_default_str();

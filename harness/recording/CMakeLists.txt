@@ -16,7 +16,7 @@ add_library(stereohil::recording ALIAS stereohil_recording)
 target_include_directories(stereohil_recording PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(stereohil_recording PUBLIC cxx_std_20)
 target_link_libraries(stereohil_recording
-  PUBLIC nlohmann_json::nlohmann_json
+  PUBLIC nlohmann_json::nlohmann_json stereohil_frame
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs Boost::headers)
 stereohil_host_warnings(stereohil_recording)
 

@@ -6,7 +6,7 @@ if(NOT TARGET stereohil_firmware)
   return()
 endif()
 
-# SPEC §2 memory budget: frame buffers in SRAM; static data + stack within 128 KiB SRAM + 64 KiB
+# Memory budget (docs/DESIGN.md "Budgets"): frame buffers in SRAM; static data + stack within 128 KiB SRAM + 64 KiB
 # CCM. The issue-6 goal (96 / 48 KiB) is printed alongside (ctest -V).
 foreach(_image board emu)
   string(TOUPPER ${_image} _IMAGE)

@@ -55,7 +55,7 @@ TEST(SnakeGate, FindsDoorCentreWithinOnePixel) {
   EXPECT_EQ(r.det.door.sides, 3);
   EXPECT_NEAR(r.det.door.theta, 0.0f, 0.02f);
   EXPECT_GT(r.det.door.fitness, 0.6f);
-  // Angles as SPEC §3.3.
+  // Angles as docs/DESIGN.md "Bearing and elevation".
   const float fovx = 57.4f * 3.14159265f / 180.0f;
   const float fovy = 44.5f * 3.14159265f / 180.0f;
   EXPECT_NEAR(r.det.door.bearing_rad, (r.det.door.cx - 64.0f) / 128.0f * fovx, 1e-6f);

@@ -1,5 +1,7 @@
 add_subdirectory(store)
 add_subdirectory(recording)
 add_subdirectory(session)
+add_subdirectory(frame)
+add_subdirectory(protocol_json)
 add_subdirectory(e2e)
 add_subdirectory(world)

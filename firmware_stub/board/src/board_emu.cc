@@ -1,4 +1,4 @@
-// QEMU netduinoplus2 (STM32F405 model, QEMU 7.2). What differs from silicon (SPEC §7): RCC is an
+// QEMU netduinoplus2 (STM32F405 model, QEMU 7.2). What differs from silicon (docs/DESIGN.md "The emulated board"): RCC is an
 // unimplemented device whose ready flags read 0, so no clock code may wait on them (and none is
 // needed: the model runs at whatever speed the host does); no DMA, DCMI or DWT; semihosting is
 // the way out of the guest.

@@ -1,6 +1,6 @@
 // Emulator clock: TIM2 free-running at prescaler 0. QEMU's STM32 timer counts virtual nanoseconds
 // at 1 GHz whatever RCC says, and under -icount shift=0 one virtual nanosecond is one retired
-// instruction, so a TIM2 difference is an exact, repeatable instruction count (SPEC §7). DWT is not
+// instruction, so a TIM2 difference is an exact, repeatable instruction count (docs/DESIGN.md "The emulated board"). DWT is not
 // modelled by QEMU.
 //
 // TIM2 is 32 bits: it wraps every 2^32 instructions (4.3 s of virtual time). now() extends it to

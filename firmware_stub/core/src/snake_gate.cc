@@ -20,7 +20,7 @@ struct Pt {
 
 enum Dir : std::uint8_t { kUp = 0, kDown = 1, kLeft = 2, kRight = 3 };
 
-// SPEC §3.3 order, going up.
+// Neighbour order, going up (docs/DESIGN.md "Snake-gate").
 constexpr std::int8_t kUpOffsets[8][2] = {{0, -1}, {0, -2}, {1, -1}, {-1, -1},
                                           {1, -2}, {-1, -2}, {2, -2}, {-2, -2}};
 

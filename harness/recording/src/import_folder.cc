@@ -183,7 +183,7 @@ Recording import_image_folder(const fs::path& src, const fs::path& out_dir, doub
 
   RecordingWriter writer(out_dir, info);
   for (size_t i = 0; i < pairs.size(); ++i) {
-    StereoFrame f;
+    frame::StereoFrame f;
     f.left = load_gray(pairs[i].left, options.width, options.height);
     f.right = load_gray(pairs[i].right, options.width, options.height);
     f.t_ns = detail::import_frame_time_ns(i, rate_hz);

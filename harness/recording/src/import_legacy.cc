@@ -32,10 +32,10 @@ Recording import_legacy_capture(const fs::path& capture_file, const fs::path& ou
   std::optional<RecordingWriter> writer;
   size_t index = 0;
   LegacyCaptureParser parser(
-      [&](StereoFrame&& frame, uint64_t) {
+      [&](frame::StereoFrame&& pair, uint64_t) {
         if (!writer) writer.emplace(out_dir, info);
-        frame.t_ns = detail::import_frame_time_ns(index, rate_hz);
-        writer->add(frame);
+        pair.t_ns = detail::import_frame_time_ns(index, rate_hz);
+        writer->add(pair);
         ++index;
       },
       options.width, options.height);

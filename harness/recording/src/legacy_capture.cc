@@ -1,4 +1,4 @@
-// Parser for the legacy board's marker-delimited image stream (SPEC §2).
+// Parser for the legacy board's marker-delimited image stream (docs/DESIGN.md "The board": legacy wire format).
 //
 // The format has no length fields or checksums, so the only evidence of damage is structure: the
 // markers must come in the order SOM (SOL line EOL)* EOM with exactly `height` lines of exactly
@@ -68,7 +68,7 @@ void LegacyCaptureParser::close_image(uint64_t end_offset, bool complete) {
     damaged(std::to_string(lines_) + " lines, expected " + std::to_string(height_));
   }
   if (complete && !image_bad_) {
-    StereoFrame f;
+    frame::StereoFrame f;
     const size_t n = image_.size() / 2;
     f.left.resize(n);
     f.right.resize(n);

@@ -64,9 +64,9 @@ class Checker {
     return rel;
   }
 
-  DoorTruth door(const json& v, const std::string& field) const {
+  frame::DoorTruth door(const json& v, const std::string& field) const {
     if (!v.is_object()) fail(field, "expected an object, " + got(v));
-    DoorTruth d;
+    frame::DoorTruth d;
     const json& corners = require(v, "corners", field + ".corners", "array of 4 [x, y] points");
     if (!corners.is_array() || corners.size() != 4) {
       fail(field + ".corners", "expected 4 [x, y] points (TL, TR, BR, BL), got " +
@@ -82,19 +82,19 @@ class Checker {
       for (size_t a = 0; a < 2; ++a) {
         const double x = c[a].get<double>();
         if (!std::isfinite(x) || std::fabs(x) > 1e6) fail(cf, "coordinate out of range: " + c.dump());
-        d.corners[k][a] = static_cast<float>(x);
+        d.corners[k][a] = static_cast<double>(static_cast<float>(x));
       }
     }
     if (const auto it = v.find("in_view"); it != v.end()) {
       if (!it->is_boolean()) fail(field + ".in_view", "expected a boolean, " + got(*it));
-      d.in_view = it->get<bool>();
+      d.must_detect = it->get<bool>();
     }
     return d;
   }
 
-  FrameTruth truth(const json& v, const std::string& field) const {
+  TruthEntry truth(const json& v, const std::string& field) const {
     if (!v.is_object()) fail(field, "expected an object, " + got(v));
-    FrameTruth t;
+    TruthEntry t;
     if (v.contains("disparity")) t.disparity_path = path_field(v, "disparity", field + ".disparity");
     if (const auto it = v.find("doors"); it != v.end()) {
       if (!it->is_array()) fail(field + ".doors", "expected an array, " + got(*it));

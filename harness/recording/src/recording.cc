@@ -57,7 +57,7 @@ Recording Recording::open(const fs::path& dir) {
   return rec;
 }
 
-StereoFrame Recording::load(size_t i) const {
+frame::StereoFrame Recording::load(size_t i) const {
   const Manifest& m = manifest_;
   if (i >= m.frames.size()) {
     throw RecordingError(manifest_where(m.dir) + ": frame " + std::to_string(i) +
@@ -71,11 +71,11 @@ StereoFrame Recording::load(size_t i) const {
     const cv::Mat img = detail::decode_png_checked(bytes, PixelKind::kGray8, m.width, m.height, at, rel);
     return std::vector<uint8_t>(img.datastart, img.dataend);
   };
-  StereoFrame out;
+  frame::StereoFrame out;
   out.left = read_gray(f.left_path, "left");
   out.right = read_gray(f.right_path, "right");
   out.t_ns = f.t_ns;
-  out.truth = f.truth;
+  if (f.truth) out.truth = frame::FrameTruth{f.truth->doors, load_truth_disparity(i)};
   return out;
 }
 
@@ -99,11 +99,11 @@ fs::path Recording::resolve(const std::string& relative) const { return manifest
 
 nlohmann::json delfly_camera() {
   return {
-      {"model", "DelFly Explorer stereo board, 2 x TCM8230MD (nominal values, SPEC section 2)"},
-      {"baseline_m", 0.06},
-      {"fov_x_deg", 57.4},
-      {"fov_y_deg", 44.5},
-      {"focal_px", 116.9},
+      {"model", "DelFly Explorer stereo board, 2 x TCM8230MD (nominal values, docs/DESIGN.md \"The board\")"},
+      {"baseline_m", board::kBaselineM},
+      {"fov_x_deg", board::kFovXDeg},
+      {"fov_y_deg", board::kFovYDeg},
+      {"focal_px", board::kFocalPx},
   };
 }
 

@@ -53,7 +53,9 @@ RecordingWriter::RecordingWriter(fs::path dir, RecordingInfo info)
   if (ec) throw RecordingError(at + ": cannot create directory: " + ec.message());
 }
 
-void RecordingWriter::add(const StereoFrame& frame, std::span<const uint16_t> truth_disparity) {
+void RecordingWriter::add(const frame::StereoFrame& frame) {
+  static const std::vector<uint16_t> kNoDisparity;
+  const std::vector<uint16_t>& truth_disparity = frame.truth ? frame.truth->disparity : kNoDisparity;
   const std::string at = detail::shown(dir_);
   if (finished_) throw RecordingError(at + ": add() after finish()");
   const size_t i = frames_.size();
@@ -84,7 +86,7 @@ void RecordingWriter::add(const StereoFrame& frame, std::span<const uint16_t> tr
   write_gray(frame.right, right);
 
   ojson entry = {{"t_ns", frame.t_ns}, {"left", left}, {"right", right}};
-  if (frame.truth || !truth_disparity.empty()) {
+  if (frame.truth) {
     ojson truth = ojson::object();
     if (!truth_disparity.empty()) {
       const std::string rel = "truth/" + stem + "_disp16.png";
@@ -96,12 +98,11 @@ void RecordingWriter::add(const StereoFrame& frame, std::span<const uint16_t> tr
       truth["disparity"] = rel;
     }
     ojson doors = ojson::array();
-    if (frame.truth) {
-      for (const DoorTruth& door : frame.truth->doors) {
-        ojson corners = ojson::array();
-        for (const auto& c : door.corners) corners.push_back({c[0], c[1]});
-        doors.push_back({{"corners", corners}, {"in_view", door.in_view}});
-      }
+    for (const frame::DoorTruth& door : frame.truth->doors) {
+      ojson corners = ojson::array();
+      // Float precision, as the format stores corners (and the reader rounds them).
+      for (const auto& c : door.corners) corners.push_back({static_cast<float>(c[0]), static_cast<float>(c[1])});
+      doors.push_back({{"corners", corners}, {"in_view", door.must_detect}});
     }
     truth["doors"] = doors;
     entry["truth"] = truth;

@@ -31,7 +31,7 @@ namespace {
 constexpr int kW = 128;
 constexpr int kH = 96;
 constexpr int kFrames = 12;
-constexpr double kRateHz = 26.0;
+constexpr double kRateHz = stereohil::board::kCameraRateHz;
 const cv::Rect kReferenceRoi(0, 74, 1282, 961);  // meta.json "crop"
 constexpr const char* kCitation =
     "Middlebury 2006 Aloe; H. Hirschm\xC3\xBCller and D. Scharstein, Evaluation of cost functions for "
@@ -183,12 +183,13 @@ void write_recording(const Source& s, const Spec& spec, const fs::path& out) {
   {
     rec::RecordingWriter w(tmp_dir, info);
     for (size_t k = 0; k < frames.size(); ++k) {
-      rec::StereoFrame sf;
+      stereohil::frame::StereoFrame sf;
       sf.left = frames[k].left;
       sf.right = frames[k].right;
       sf.t_ns = t_ns(static_cast<int>(k));
-      sf.truth = rec::FrameTruth{};  // no doors in the Aloe scene: an empty, known list
-      w.add(sf, frames[k].disp);
+      // No doors in the Aloe scene: an empty, known list beside the disparity.
+      sf.truth = stereohil::frame::FrameTruth{{}, frames[k].disp};
+      w.add(sf);
     }
     w.finish();
   }

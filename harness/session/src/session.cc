@@ -8,9 +8,9 @@
 #include <cstdio>
 #include <limits>
 
+#include "stereohil/board_spec.h"
 #include "stereohil/protocol/codec.h"
 #include "stereohil/protocol/schema.h"
-#include "stereohil/session/config.h"
 
 namespace stereohil::session {
 namespace asio = boost::asio;
@@ -28,73 +28,7 @@ std::string fixed_text(const char* text, std::size_t capacity) {
   return std::string(text, n);
 }
 
-constexpr double kCameraHz = 26.0;
-constexpr double kBoardCyclesPerFrame = 168e6 / kCameraHz;  // 6,461,538 (SPEC §2)
-
 }  // namespace
-
-std::string clock_unit_name(proto::ClockUnit unit) {
-  switch (unit) {
-    case proto::ClockUnit::kNanoseconds: return "ns";
-    case proto::ClockUnit::kInstructions: return "instructions";
-    case proto::ClockUnit::kCycles: return "cycles";
-  }
-  return "unknown";
-}
-
-double compute_budget(proto::ClockUnit unit, double instructions_cpi) {
-  switch (unit) {
-    case proto::ClockUnit::kNanoseconds: return std::floor(1e9 / kCameraHz);
-    case proto::ClockUnit::kCycles: return std::floor(kBoardCyclesPerFrame);
-    case proto::ClockUnit::kInstructions: return std::floor(kBoardCyclesPerFrame / instructions_cpi);
-  }
-  return 0;
-}
-
-nlohmann::json board_info_to_json(const proto::BoardInfo& info) {
-  return {
-      {"firmware_version", fixed_text(info.firmware_version, sizeof info.firmware_version)},
-      {"build_id", fixed_text(info.build_id, sizeof info.build_id)},
-      {"schema_hash", fmt::format("0x{:08x}", info.schema_hash)},
-      {"cpu_hz", info.cpu_hz},
-      {"ram_bytes", info.ram_bytes},
-      {"ccm_bytes", info.ccm_bytes},
-      {"static_ram_bytes", info.static_ram_bytes},
-      {"static_ccm_bytes", info.static_ccm_bytes},
-      {"max_payload", info.max_payload},
-      {"capabilities", info.capabilities},
-      {"frame_buffers", info.frame_buffers},
-      {"clock_unit", clock_unit_name(info.clock_unit)},
-      {"clock_hz", info.clock_hz},
-  };
-}
-
-nlohmann::json link_stats_to_json(const proto::LinkStats& s) {
-  return {{"frames_ok", s.frames_ok},           {"bytes_received", s.bytes_received},
-          {"bytes_sent", s.bytes_sent},         {"frames_sent", s.frames_sent},
-          {"rejected_cobs", s.rejected_cobs},   {"rejected_short", s.rejected_short},
-          {"rejected_oversize", s.rejected_oversize}, {"rejected_crc", s.rejected_crc},
-          {"rejected_version", s.rejected_version},   {"rejected_type", s.rejected_type},
-          {"rejected_length", s.rejected_length},     {"rejected_payload", s.rejected_payload},
-          {"frames_dropped", s.frames_dropped}};
-}
-
-Percentiles percentiles(std::vector<double> values) {
-  Percentiles p;
-  p.count = values.size();
-  if (values.empty()) return p;
-  std::sort(values.begin(), values.end());
-  auto rank = [&](double q) {
-    // Nearest rank: the smallest value with at least q of the samples at or below it.
-    const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size())));
-    return values[std::clamp<std::size_t>(k, 1, values.size()) - 1];
-  };
-  p.p50 = rank(0.50);
-  p.p95 = rank(0.95);
-  p.p99 = rank(0.99);
-  p.max = values.back();
-  return p;
-}
 
 LinkBudget plan_link(const transport::LinkInfo& link, const SessionOptions& options) {
   LinkBudget b;
@@ -139,13 +73,12 @@ LinkBudget plan_link(const transport::LinkInfo& link, const SessionOptions& opti
   return b;
 }
 
-Session::Session(asio::io_context& io, transport::ByteStream& stream, FrameSource& source,
-                 store::Store& store, std::int64_t run_id, SessionOptions options)
+Session::Session(asio::io_context& io, transport::ByteStream& stream, source::FrameSource& source,
+                 RunObserver& observer, SessionOptions options)
     : io_(io),
       stream_(stream),
       source_(source),
-      store_(store),
-      run_id_(run_id),
+      observer_(observer),
       options_(std::move(options)),
       rx_buffer_(proto::kMaxEncodedFrame),
       read_chunk_(64 * 1024),
@@ -154,8 +87,7 @@ Session::Session(asio::io_context& io, transport::ByteStream& stream, FrameSourc
       handshake_timer_(io),
       hello_timer_(io),
       pace_timer_(io),
-      timeout_timer_(io),
-      progress_timer_(io) {
+      timeout_timer_(io) {
   if (source_.closed_loop()) {
     // The next frame exists only once the board answered the last one.
     options_.rate_mode = RateMode::kLockstep;
@@ -163,15 +95,6 @@ Session::Session(asio::io_context& io, transport::ByteStream& stream, FrameSourc
   } else {
     total_frames_ = options_.frames == 0 ? source_.size() : options_.frames;
   }
-}
-
-void Session::event(const std::string& kind, const std::string& level, const std::string& text) {
-  store::EventRow row{now_ns(), kind, level, text};
-  store_.add_event(run_id_, row);
-  if (on_event) on_event(row);
-}
-
-SessionOutcome Session::run() {
   outcome_.link_budget = plan_link(stream_.link(), options_);
   if (outcome_.link_budget.link_bytes_per_second) {
     // A slow link needs time to carry a frame and its result: never call that a loss.
@@ -180,12 +103,25 @@ SessionOutcome Session::run() {
     const auto needed = std::chrono::milliseconds(static_cast<std::int64_t>(wire_s * 3000.0) + 500);
     options_.result_timeout = std::max(options_.result_timeout, needed);
   }
+  // Frames are judged against the rate the run really keeps (the link may limit it), else against
+  // the camera's.
   const double effective = outcome_.link_budget.effective_hz;
   period_ns_ = options_.rate_mode == RateMode::kFixed
                    ? static_cast<std::int64_t>(std::llround(1e9 / effective))
                    : 0;
-  outcome_.deadline_ms = options_.rate_mode == RateMode::kFixed ? 1e3 / effective : 1e3 / kCameraHz;
-  event("link", "info", outcome_.link_budget.message);
+  outcome_.deadline_ms = options_.rate_mode == RateMode::kFixed ? 1e3 / effective : board::kFramePeriodMs;
+}
+
+std::size_t Session::frames_planned() const {
+  return total_frames_ == std::numeric_limits<std::size_t>::max() ? 0 : total_frames_;
+}
+
+void Session::event(const std::string& kind, EventLevel level, const std::string& text) {
+  observer_.on_event(Event{now_ns(), kind, level, text});
+}
+
+RunOutcome Session::run() {
+  event("link", EventLevel::kInfo, outcome_.link_budget.message);
 
   do_read();
   do_hello();
@@ -196,17 +132,18 @@ SessionOutcome Session::run() {
                      "running stereohil firmware?)",
                      options_.handshake_timeout.count()));
   });
-  const auto start = now_ns();
+  run_start_ns_ = now_ns();
   io_.run();
-  outcome_.elapsed_s = static_cast<double>(now_ns() - start) / 1e9;
-  outcome_.latency_ms = percentiles(latency_);
-  outcome_.link_ms = percentiles(link_);
-  outcome_.pacing_error_ms = percentiles(pacing_);
-  outcome_.board_compute = percentiles(compute_);
-  outcome_.board_total = percentiles(total_);
-  for (std::size_t s = 0; s < proto::kStageCount; ++s) outcome_.stage[s] = percentiles(stages_[s]);
+  outcome_.elapsed_s = static_cast<double>(now_ns() - run_start_ns_) / 1e9;
+  outcome_.latency_ms = stats::percentiles(latency_);
+  outcome_.link_ms = stats::percentiles(link_);
+  outcome_.pacing_error_ms = stats::percentiles(pacing_);
+  outcome_.board_compute = stats::percentiles(compute_);
+  outcome_.board_total = stats::percentiles(total_);
+  for (std::size_t s = 0; s < proto::kStageCount; ++s) outcome_.stage[s] = stats::percentiles(stages_[s]);
   outcome_.host_link = decoder_.stats();
   outcome_.evaluation = source_.evaluation();
+  outcome_.trajectory = source_.trajectory();
   if (first_send_ns_ != 0 && last_send_ns_ > first_send_ns_ && outcome_.frames_sent > 1) {
     // Send rate over the sending span: n frames span n - 1 periods.
     outcome_.achieved_hz = static_cast<double>(outcome_.frames_sent - 1) * 1e9 /
@@ -217,17 +154,17 @@ SessionOutcome Session::run() {
 
 void Session::abort(const std::string& reason) {
   if (phase_ == Phase::kDone) return;
-  event("abort", "warn", reason);
-  end("aborted", reason);
+  event("abort", EventLevel::kWarning, reason);
+  end(RunStatus::kAborted, reason);
 }
 
 void Session::fail(const std::string& reason) {
   if (phase_ == Phase::kDone) return;
-  event("failure", "error", reason);
-  end("failed", reason);
+  event("failure", EventLevel::kError, reason);
+  end(RunStatus::kFailed, reason);
 }
 
-void Session::end(const std::string& status, const std::string& reason) {
+void Session::end(RunStatus status, const std::string& reason) {
   phase_ = Phase::kDone;
   outcome_.status = status;
   outcome_.reason = reason;
@@ -238,9 +175,7 @@ void Session::end(const std::string& status, const std::string& reason) {
   hello_timer_.cancel();
   pace_timer_.cancel();
   timeout_timer_.cancel();
-  progress_timer_.cancel();
   stream_.close();
-  if (options_.progress) std::fputs("\n", stderr);
   if (on_end) on_end();
 }
 
@@ -331,7 +266,7 @@ void Session::on_read(const boost::system::error_code& ec, std::size_t n) {
                        (after.rejected_oversize - before.rejected_oversize) + (after.rejected_crc - before.rejected_crc) +
                        (after.rejected_version - before.rejected_version) + (after.rejected_type - before.rejected_type) +
                        (after.rejected_length - before.rejected_length);
-  if (damaged > 0) event("protocol", "warn", fmt::format("{} damaged frame(s) from the board dropped", damaged));
+  if (damaged > 0) event("protocol", EventLevel::kWarning, fmt::format("{} damaged frame(s) from the board dropped", damaged));
   if (phase_ != Phase::kDone) do_read();
 }
 
@@ -339,7 +274,7 @@ void Session::on_message(const proto::Frame& frame, std::int64_t arrival_ns) {
   if (phase_ == Phase::kDone) return;
   auto bad_payload = [&](const char* what) {
     ++decoder_.stats().rejected_payload;
-    event("protocol", "warn", fmt::format("{} from the board does not decode", what));
+    event("protocol", EventLevel::kWarning, fmt::format("{} from the board does not decode", what));
   };
   switch (frame.header.type) {
     case proto::MsgType::kBoardInfo: {
@@ -369,21 +304,20 @@ void Session::on_message(const proto::Frame& frame, std::int64_t arrival_ns) {
     case proto::MsgType::kLog: {
       proto::Log log;
       if (proto::decode(frame, &log) != proto::Status::kOk) return bad_payload("LOG");
-      static const char* levels[] = {"debug", "info", "warn", "error"};
-      event("board-log", levels[static_cast<int>(log.level) & 3], std::string(log.text, log.length));
+      event("board-log", event_level_from(log.level), std::string(log.text, log.length));
       return;
     }
     case proto::MsgType::kLinkStats: {
       proto::LinkStats stats;
       if (proto::decode(frame, &stats) != proto::Status::kOk) return bad_payload("LINK_STATS");
       outcome_.board_link = stats;
-      if (phase_ == Phase::kStats) end("completed", "");
+      if (phase_ == Phase::kStats) end(RunStatus::kCompleted, "");
       return;
     }
     case proto::MsgType::kPong:
       return;
     default:
-      event("protocol", "warn",
+      event("protocol", EventLevel::kWarning,
             fmt::format("unexpected message type 0x{:02x} from the board", static_cast<int>(frame.header.type)));
       return;
   }
@@ -418,12 +352,11 @@ void Session::on_board_info_msg(const proto::BoardInfo& info) {
   }
   board_ = info;
   credits_ = options_.rate_mode == RateMode::kLockstep ? 1 : info.frame_buffers;
-  outcome_.board_info = board_info_to_json(info);
-  outcome_.board_time_unit = clock_unit_name(info.clock_unit);
+  outcome_.board = info;
   outcome_.budget_per_frame = compute_budget(info.clock_unit, options_.instructions_cpi);
   hello_timer_.cancel();
   handshake_timer_.cancel();
-  if (on_board_info) on_board_info(outcome_.board_info, outcome_.board_time_unit, outcome_.budget_per_frame);
+  observer_.on_board(info, outcome_.budget_per_frame);
   phase_ = Phase::kConfigure;
   do_configure();
 }
@@ -478,7 +411,6 @@ void Session::on_ack(const proto::Ack& ack) {
     return;
   }
   do_check_timeouts();
-  if (options_.progress) do_progress();
   do_pump();
 }
 
@@ -507,7 +439,8 @@ void Session::do_pump() {
         total_frames_ = next_index_;
         break;
       }
-      if (next_index_ > 0 && reset_done_for_ != next_index_ && source_.frame(next_index_).reset_board) {
+      source_.frame(next_index_);
+      if (next_index_ > 0 && reset_done_for_ != next_index_ && source_.reset_board_before(next_index_)) {
         do_board_reset();
         return;
       }
@@ -539,7 +472,7 @@ void Session::do_pump() {
 }
 
 void Session::do_send_frame(std::size_t index, std::int64_t scheduled_ns) {
-  const SourceFrame& src = source_.frame(index);
+  const frame::StereoFrame& src = source_.frame(index);
   static thread_local std::vector<std::uint8_t> pixels;
   pixels.resize(proto::kFramePairBytes);
   std::copy(src.left.begin(), src.left.end(), pixels.begin());
@@ -555,6 +488,7 @@ void Session::do_send_frame(std::size_t index, std::int64_t scheduled_ns) {
   f.header_seq = tx_seq_;
   f.scheduled_ns = scheduled_ns;
   f.send_start_ns = static_cast<std::int64_t>(pair.host_time_ns);
+  f.pair = &src;
   in_flight_[pair.frame_seq] = f;
   ++outcome_.frames_sent;
   queue(pair, pair.frame_seq);
@@ -563,7 +497,7 @@ void Session::do_send_frame(std::size_t index, std::int64_t scheduled_ns) {
 void Session::on_result(const proto::Result& result, std::int64_t arrival_ns) {
   auto it = in_flight_.find(result.frame_seq);
   if (it == in_flight_.end()) {
-    event("protocol", "warn", fmt::format("RESULT for frame {} that is not in flight (late or duplicate)", result.frame_seq));
+    event("protocol", EventLevel::kWarning, fmt::format("RESULT for frame {} that is not in flight (late or duplicate)", result.frame_seq));
     return;
   }
   // The board answers in arrival order, so anything older still waiting was lost on the way.
@@ -574,7 +508,7 @@ void Session::on_result(const proto::Result& result, std::int64_t arrival_ns) {
   const InFlight f = it->second;
   in_flight_.erase(it);
   ++outcome_.results_received;
-  record_frame(f, &result, arrival_ns);
+  record_frame(f, &result, arrival_ns, "");
   source_.on_result(f.index, &result);
   ++accounted_;
   if (phase_ == Phase::kDraining && all_accounted()) {
@@ -587,7 +521,7 @@ void Session::on_result(const proto::Result& result, std::int64_t arrival_ns) {
 void Session::on_error_msg(const proto::Error& error) {
   ++outcome_.errors_from_board;
   const std::string text(error.text, error.length);
-  event("board-error", "warn", fmt::format("board ERROR {} (ref type 0x{:02x}, seq {}): {}",
+  event("board-error", EventLevel::kWarning, fmt::format("board ERROR {} (ref type 0x{:02x}, seq {}): {}",
                                            static_cast<int>(error.code), error.ref_type, error.ref_seq, text));
   if (error.code == proto::ErrorCode::kSchemaMismatch) {
     fail("the board reports a message schema mismatch: rebuild firmware and harness from the same protocol/");
@@ -615,31 +549,33 @@ void Session::lose(std::uint32_t frame_seq, const std::string& why) {
   in_flight_.erase(it);
   ++outcome_.frames_lost;
   ++accounted_;
-  event("frame-lost", "warn", fmt::format("frame {}: {}", frame_seq, why));
-  record_frame(f, nullptr, 0);
+  event("frame-lost", EventLevel::kWarning, fmt::format("frame {}: {}", frame_seq, why));
+  record_frame(f, nullptr, 0, why);
   source_.on_result(f.index, nullptr);
 }
 
-void Session::record_frame(const InFlight& f, const proto::Result* r, std::int64_t arrival_ns) {
-  store::FrameRow row;
-  row.frame_seq = static_cast<std::int64_t>(f.index);
-  row.source_index = static_cast<std::int64_t>(source_.size() ? f.index % source_.size() : f.index);
-  row.t_send_start_ns = f.send_start_ns;
-  row.t_send_end_ns = f.send_end_ns;
-  if (f.scheduled_ns != 0) row.pacing_error_ms = static_cast<double>(f.send_start_ns - f.scheduled_ns) / 1e6;
+void Session::record_frame(const InFlight& f, const proto::Result* r, std::int64_t arrival_ns,
+                           const std::string& lost_cause) {
+  FrameRecord rec;
+  rec.index = f.index;
+  rec.source_index = source_.size() ? f.index % source_.size() : f.index;
+  rec.scheduled_ns = f.scheduled_ns;
+  rec.send_start_ns = f.send_start_ns;
+  rec.send_end_ns = f.send_end_ns;
+  rec.pair = f.pair;
   if (f.send_end_ns != 0) link_.push_back(static_cast<double>(f.send_end_ns - f.send_start_ns) / 1e6);
   if (r == nullptr) {
-    row.deadline_missed = true;
-    store_.add_frame(run_id_, row);
+    // A lost frame missed its deadline by definition.
+    rec.deadline_missed = true;
+    rec.lost_cause = lost_cause;
     ++outcome_.deadline_misses;
+    observer_.on_frame(rec);
     return;
   }
-  row.t_result_ns = arrival_ns;
-  row.board_rx = static_cast<std::int64_t>(r->board_rx_time);
-  row.board_done = static_cast<std::int64_t>(r->board_done_time);
+  rec.result = r;
+  rec.result_ns = arrival_ns;
   double compute = 0;
   for (std::size_t s = 0; s < proto::kStageCount; ++s) {
-    row.stage_time[s] = r->stage_time[s];
     stages_[s].push_back(r->stage_time[s]);
     compute += r->stage_time[s];
   }
@@ -647,42 +583,14 @@ void Session::record_frame(const InFlight& f, const proto::Result* r, std::int64
   total_.push_back(static_cast<double>(r->board_done_time - r->board_rx_time));
   if (compute > outcome_.budget_per_frame && outcome_.budget_per_frame > 0) ++outcome_.budget_overruns;
   if (r->stack_high_water_bytes != 0) {
-    row.stack_high_water_bytes = r->stack_high_water_bytes;
     outcome_.stack_high_water_bytes = std::max(outcome_.stack_high_water_bytes.value_or(0u), r->stack_high_water_bytes);
   }
-  row.evaluated = r->stereo_evaluated;
-  row.matched = r->stereo_matched;
-  row.gate_count = r->gate_count;
-  row.door = r->door_valid != 0;
-  if (row.door) ++outcome_.doors_detected;
-  const double latency = static_cast<double>(arrival_ns - f.send_start_ns) / 1e6;
+  if (r->door_valid) ++outcome_.doors_detected;
+  const double latency = *rec.latency_ms();
   latency_.push_back(latency);
-  row.deadline_missed = latency > outcome_.deadline_ms;
-  if (row.deadline_missed) ++outcome_.deadline_misses;
-  store_.add_frame(run_id_, row);
-
-  std::vector<store::GateRow> gates;
-  auto gate_row = [&](const proto::Gate& g, int idx, bool is_door) {
-    return store::GateRow{row.frame_seq, idx, is_door, g.cx, g.cy, g.half_width, g.half_height, g.theta,
-                          g.fitness, g.sides, g.bearing_rad, g.elevation_rad, g.width_rad, g.height_rad};
-  };
-  for (std::size_t i = 0; i < r->gate_count && i < proto::kMaxGates; ++i) {
-    gates.push_back(gate_row(r->gates[i], static_cast<int>(i), false));
-  }
-  if (r->door_valid) gates.push_back(gate_row(r->door, -1, true));
-  if (!gates.empty()) store_.add_gates(run_id_, std::move(gates));
-  store::ControlRow c{row.frame_seq,
-                      r->droplet.turn_rate_rps,
-                      static_cast<int>(r->droplet.phase),
-                      r->droplet.low_texture != 0,
-                      r->droplet.turn_direction,
-                      r->droplet.points_inside,
-                      r->droplet.matches_left,
-                      r->droplet.matches_right,
-                      r->control.turn_rate_rps,
-                      r->control.heading_setpoint_rad,
-                      static_cast<int>(r->control.state)};
-  store_.add_control(run_id_, c);
+  rec.deadline_missed = latency > outcome_.deadline_ms;
+  if (rec.deadline_missed) ++outcome_.deadline_misses;
+  observer_.on_frame(rec);
 }
 
 bool Session::all_accounted() const { return accounted_ >= next_index_ && in_flight_.empty(); }
@@ -718,24 +626,8 @@ void Session::do_finish() {
   handshake_timer_.expires_after(std::chrono::milliseconds(1000));
   handshake_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (ec || phase_ != Phase::kStats) return;
-    event("protocol", "warn", "no LINK_STATS from the board within 1000 ms");
-    end("completed", "");
-  });
-}
-
-void Session::do_progress() {
-  if (phase_ == Phase::kDone) return;
-  const auto lat = percentiles(latency_);
-  const double elapsed = static_cast<double>(now_ns() - t0_ns_) / 1e9;
-  const std::string of = total_frames_ == std::numeric_limits<std::size_t>::max() ? "" : "/" + std::to_string(total_frames_);
-  std::fprintf(stderr, "\r  frames %zu%s  results %zu  %.1f Hz  p99 %.2f ms  misses %zu  lost %zu   ",
-               outcome_.frames_sent, of.c_str(), outcome_.results_received,
-               elapsed > 0 ? static_cast<double>(outcome_.frames_sent) / elapsed : 0.0, lat.p99,
-               outcome_.deadline_misses, outcome_.frames_lost);
-  std::fflush(stderr);
-  progress_timer_.expires_after(std::chrono::milliseconds(250));
-  progress_timer_.async_wait([this](const boost::system::error_code& ec) {
-    if (!ec) do_progress();
+    event("protocol", EventLevel::kWarning, "no LINK_STATS from the board within 1000 ms");
+    end(RunStatus::kCompleted, "");
   });
 }
 

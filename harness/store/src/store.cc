@@ -1,5 +1,7 @@
 #include "stereohil/store/store.h"
 
+#include "stereohil/protocol/fields.h"
+
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -144,10 +146,39 @@ constexpr const char* kInsertControl =
     "VALUES (?,?,?,?,?,?,?,?,?,?,?,?)";
 constexpr const char* kInsertEvent =
     "INSERT INTO events (run_id, t_ns, kind, level, text) VALUES (?,?,?,?,?)";
-constexpr const char* kInsertLink =
-    "INSERT INTO link_stats (run_id, t_ns, side, frames_ok, bytes_received, bytes_sent, frames_sent, "
-    "rejected_cobs, rejected_short, rejected_oversize, rejected_crc, rejected_version, rejected_type, "
-    "rejected_length, rejected_payload, frames_dropped) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+// The link_stats columns after (run_id, t_ns, side) are LINK_STATS's counters in wire order:
+// generated from the protocol's field list, so a counter added to the message needs only its
+// migration (a new column), never another list here.
+struct CounterNames {
+  std::vector<std::string> names;
+  void field(const uint32_t&, const char* name) { names.emplace_back(name); }
+};
+struct CounterValues {
+  std::vector<uint32_t*> values;
+  void field(uint32_t& v, const char*) { values.push_back(&v); }
+};
+const std::vector<std::string>& link_counter_names() {
+  static const std::vector<std::string> names = [] {
+    CounterNames c;
+    proto::LinkStats s;
+    proto::visit_fields(c, s);
+    return c.names;
+  }();
+  return names;
+}
+std::string insert_link_sql() {
+  std::string cols, marks;
+  for (const auto& n : link_counter_names()) {
+    cols += ", " + n;
+    marks += ",?";
+  }
+  return "INSERT INTO link_stats (run_id, t_ns, side" + cols + ") VALUES (?,?,?" + marks + ")";
+}
+std::string select_link_sql() {
+  std::string cols;
+  for (const auto& n : link_counter_names()) cols += ", " + n;
+  return "SELECT t_ns, side" + cols + " FROM link_stats WHERE run_id = ? ORDER BY t_ns, id";
+}
 
 constexpr const char* kInsertTrajectory =
     "INSERT OR REPLACE INTO trajectory (run_id, frame_seq, t_s, x, y, z, yaw, attempt, held, state, command_rps) "
@@ -230,7 +261,7 @@ struct Store::Impl {
     ins_gate.emplace(*wdb, kInsertGate);
     ins_control.emplace(*wdb, kInsertControl);
     ins_event.emplace(*wdb, kInsertEvent);
-    ins_link.emplace(*wdb, kInsertLink);
+    ins_link.emplace(*wdb, insert_link_sql());
     ins_trajectory.emplace(*wdb, kInsertTrajectory);
     pending.reserve(options.batch_rows * 4);
     writer = std::thread([this] { writer_loop(); });
@@ -274,11 +305,11 @@ struct Store::Impl {
     ins_event->run();
   }
   void write_op(LinkOp& op) {
-    const LinkStatsRow& l = op.row;
-    ins_link->bind_all(op.run_id, l.t_ns, l.side, l.frames_ok, l.bytes_received, l.bytes_sent, l.frames_sent,
-                       l.rejected_cobs, l.rejected_short, l.rejected_oversize, l.rejected_crc,
-                       l.rejected_version, l.rejected_type, l.rejected_length, l.rejected_payload,
-                       l.frames_dropped);
+    LinkStatsRow& l = op.row;
+    ins_link->bind(1, op.run_id).bind(2, l.t_ns).bind(3, l.side);
+    CounterValues c;
+    proto::visit_fields(c, l.counters);
+    for (std::size_t i = 0; i < c.values.size(); ++i) ins_link->bind(static_cast<int>(4 + i), static_cast<int64_t>(*c.values[i]));
     ins_link->run();
   }
 
@@ -770,32 +801,33 @@ std::vector<TrajectoryRow> Store::trajectory(int64_t run_id) {
 
 std::vector<LinkStatsRow> Store::link_stats(int64_t run_id) {
   std::lock_guard lk(impl_->main_mutex);
-  auto st = impl_->main.prepare(
-      "SELECT t_ns, side, frames_ok, bytes_received, bytes_sent, frames_sent, rejected_cobs, rejected_short, "
-      "rejected_oversize, rejected_crc, rejected_version, rejected_type, rejected_length, rejected_payload, "
-      "frames_dropped FROM link_stats WHERE run_id = ? ORDER BY t_ns, id");
+  auto st = impl_->main.prepare(select_link_sql());
   st.bind(1, run_id);
   std::vector<LinkStatsRow> out;
   while (st.step()) {
     LinkStatsRow l;
     l.t_ns = st.column_int64(0);
     l.side = st.column_text(1);
-    l.frames_ok = st.column_int64(2);
-    l.bytes_received = st.column_int64(3);
-    l.bytes_sent = st.column_int64(4);
-    l.frames_sent = st.column_int64(5);
-    l.rejected_cobs = st.column_int64(6);
-    l.rejected_short = st.column_int64(7);
-    l.rejected_oversize = st.column_int64(8);
-    l.rejected_crc = st.column_int64(9);
-    l.rejected_version = st.column_int64(10);
-    l.rejected_type = st.column_int64(11);
-    l.rejected_length = st.column_int64(12);
-    l.rejected_payload = st.column_int64(13);
-    l.frames_dropped = st.column_int64(14);
+    CounterValues c;
+    proto::visit_fields(c, l.counters);
+    for (std::size_t i = 0; i < c.values.size(); ++i) {
+      *c.values[i] = static_cast<uint32_t>(st.column_int64(static_cast<int>(2 + i)));
+    }
     out.push_back(std::move(l));
   }
   return out;
+}
+
+bool LinkStatsRow::operator==(const LinkStatsRow& o) const {
+  if (t_ns != o.t_ns || side != o.side) return false;
+  CounterValues a, b;
+  proto::LinkStats x = counters, y = o.counters;
+  proto::visit_fields(a, x);
+  proto::visit_fields(b, y);
+  for (std::size_t i = 0; i < a.values.size(); ++i) {
+    if (*a.values[i] != *b.values[i]) return false;
+  }
+  return true;
 }
 
 std::string generate_uuid_v4() {

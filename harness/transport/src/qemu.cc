@@ -222,7 +222,7 @@ QemuProcess::QemuProcess(asio::io_context& io, const std::string& qemu_path, con
            "-M", "netduinoplus2",
            "-nographic", "-monitor", "none", "-serial", "stdio",
            "-no-reboot",
-           // One virtual ns per retired instruction: TIM2 counts instructions (SPEC §7).
+           // One virtual ns per retired instruction: TIM2 counts instructions (docs/DESIGN.md "The emulated board").
            "-icount", "shift=0",
            "-semihosting-config",
            "enable=on,target=native,arg=stereohil-fw-emu,arg=in=" + to_board + ",arg=out=" + from_board,

@@ -23,7 +23,7 @@ Pose pose_from(const json& j) {
   return p;
 }
 
-json frame_json(const FrameTruth& f) {
+json frame_json(const ObjectTruth& f) {
   json corners = json::array();
   for (const auto& c : f.corners) corners.push_back({c[0], c[1]});
   return {{"corners", corners},         {"in_view", f.in_view},
@@ -47,7 +47,7 @@ EndReason reason_from(const std::string& s) {
 
 json truth_to_json(const Truth& t) {
   json doors = json::array(), distractors = json::array();
-  for (const FrameTruth& f : t.frames) {
+  for (const ObjectTruth& f : t.frames) {
     if (!f.in_front) continue;
     const bool door = f.kind == FrameKind::kOpenDoor || f.kind == FrameKind::kGate;
     (door ? doors : distractors).push_back(frame_json(f));

@@ -62,6 +62,5 @@ bool in_image(const CameraModel& cam, double x, double y) {
   return x >= -0.5 && x <= cam.width - 0.5 && y >= -0.5 && y <= cam.height - 0.5;
 }
 
-double core_bearing(double x) { return (x - 64.0) / 128.0 * deg2rad(57.4); }
 
 }  // namespace stereohil::world

@@ -395,15 +395,15 @@ void Renderer::render(const Pose& pose, std::uint64_t frame_index, std::uint8_t*
                      hash_mix(seed_, frame_index, 1), right, nullptr);
 }
 
-StereoFrame Renderer::render_frame(const Pose& pose, std::uint64_t frame_index) {
-  StereoFrame f;
+RenderedPair Renderer::render_frame(const Pose& pose, std::uint64_t frame_index) {
+  RenderedPair f;
   const std::size_t n = static_cast<std::size_t>(cam_.width * cam_.height);
   f.left.resize(n);
   f.right.resize(n);
   f.truth.disparity.resize(n);
   render(pose, frame_index, f.left.data(), f.right.data(), f.truth.disparity.data());
   f.truth.pose = pose;
-  f.truth.frames = frame_truth(scene_, cam_, pose);
+  f.truth.frames = object_truth(scene_, cam_, pose);
   f.truth.obstacle_distance_m = obstacle_distance(scene_, pose);
   return f;
 }
@@ -429,12 +429,12 @@ double obstacle_distance(const Scene& scene, const Pose& pose, double half_width
   return best;
 }
 
-std::vector<FrameTruth> frame_truth(const Scene& scene, const CameraModel& cam, const Pose& pose) {
-  std::vector<FrameTruth> out;
-  const double fovx = deg2rad(57.4), fovy = deg2rad(44.5);
+std::vector<ObjectTruth> object_truth(const Scene& scene, const CameraModel& cam, const Pose& pose) {
+  std::vector<ObjectTruth> out;
+  const double fovx = board::kFovXRad, fovy = board::kFovYRad;
   for (std::size_t fi = 0; fi < scene.frames().size(); ++fi) {
     const FrameObject& f = scene.frames()[fi];
-    FrameTruth t;
+    ObjectTruth t;
     t.frame = static_cast<int>(fi);
     t.kind = f.kind;
     t.name = f.name;
@@ -458,8 +458,8 @@ std::vector<FrameTruth> frame_truth(const Scene& scene, const CameraModel& cam, 
       t.cy = 0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]);
       t.half_width = 0.25 * ((c[1][0] - c[0][0]) + (c[2][0] - c[3][0]));
       t.half_height = 0.25 * ((c[3][1] - c[0][1]) + (c[2][1] - c[1][1]));
-      t.bearing_rad = core_bearing(t.cx);
-      t.elevation_rad = -(t.cy - 48.0) / 96.0 * fovy;
+      t.bearing_rad = board::bearing_of(t.cx);
+      t.elevation_rad = board::elevation_of(t.cy);
       t.width_rad = 2.0 * t.half_width / 128.0 * fovx;
       t.height_rad = 2.0 * t.half_height / 96.0 * fovy;
     }

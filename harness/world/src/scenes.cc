@@ -13,7 +13,7 @@ constexpr double kDoorW = 0.9, kDoorH = 1.9, kBar = 0.10;
 constexpr double kSpeed = 0.7;
 
 std::size_t frames_for(double metres) {
-  return static_cast<std::size_t>(std::lround(metres / kSpeed * kFrameRateHz)) + 1;
+  return static_cast<std::size_t>(std::lround(metres / kSpeed * board::kCameraRateHz)) + 1;
 }
 
 // --- scene geometry --------------------------------------------------------------------------
@@ -193,7 +193,7 @@ SyntheticSequence::SyntheticSequence(const std::string& name, std::uint32_t seed
       path_(scripted_path(name, n_frames, seed)),
       renderer_(std::make_unique<Renderer>(*scene_, CameraModel{}, options, seed)) {}
 
-StereoFrame SyntheticSequence::frame(std::size_t i) {
+RenderedPair SyntheticSequence::frame(std::size_t i) {
   if (i >= path_.size()) throw std::out_of_range("SyntheticSequence::frame: index out of range");
   return renderer_->render_frame(path_[i], i);
 }

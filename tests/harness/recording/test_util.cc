@@ -68,8 +68,9 @@ void write_small_recording(const fs::path& dir, int frames) {
     DoorTruth d;
     d.corners = {{{10.f, 5.f}, {40.f, 5.f}, {40.f, 90.f}, {10.f, 90.f}}};
     t.doors.push_back(d);
+    t.disparity = disparity_pattern(128, 96, i);
     f.truth = t;
-    w.add(f, disparity_pattern(128, 96, i));
+    w.add(f);
   }
   w.finish();
 }

@@ -14,6 +14,11 @@
 
 namespace stereohil::recording::test {
 
+using frame::DoorTruth;
+using frame::FrameTruth;
+using frame::StereoFrame;
+
+
 // A fresh directory under the system temp dir, removed when the object goes.
 class TempDir {
  public:

@@ -29,11 +29,12 @@ TEST(Writer, RoundTrip) {
       FrameTruth t;
       DoorTruth d;
       d.corners = {{{1.5f, 2.25f}, {30.f, 2.f}, {31.f, 80.5f}, {0.f, 81.f}}};
-      d.in_view = i != 2;
+      d.must_detect = i != 2;
       t.doors.push_back(d);
-      f.truth = t;
       disp.push_back(disparity_pattern(128, 96, i));
-      w.add(f, disp.back());
+      t.disparity = disp.back();
+      f.truth = t;
+      w.add(f);
     } else {
       disp.emplace_back();
       w.add(f);
@@ -62,7 +63,8 @@ TEST(Writer, RoundTrip) {
     if (f.truth) {
       ASSERT_EQ(f.truth->doors.size(), 1u);
       EXPECT_EQ(f.truth->doors[0].corners, in[i].truth->doors[0].corners);
-      EXPECT_EQ(f.truth->doors[0].in_view, in[i].truth->doors[0].in_view);
+      EXPECT_EQ(f.truth->doors[0].must_detect, in[i].truth->doors[0].must_detect);
+      EXPECT_EQ(f.truth->disparity, disp[i]) << "load() carries the disparity truth too";
     }
   }
   // One frame per manifest line keeps diffs readable.
@@ -99,7 +101,9 @@ TEST(Writer, RefusesBadFrames) {
   EXPECT_THROW(w.add(f), RecordingError);
   f.right = pattern(128, 96, 2);
   f.t_ns = 100;
-  EXPECT_THROW(w.add(f, std::vector<uint16_t>(10)), RecordingError);
+  f.truth = FrameTruth{{}, std::vector<uint16_t>(10)};
+  EXPECT_THROW(w.add(f), RecordingError);
+  f.truth.reset();
   w.add(f);
   EXPECT_THROW(w.add(f), RecordingError);  // same t_ns
   f.t_ns = 50;

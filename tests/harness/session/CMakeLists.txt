@@ -1,4 +1,6 @@
-add_executable(session_tests session_test.cc config_test.cc accuracy_test.cc)
+add_executable(session_tests session_test.cc)
 target_compile_features(session_tests PRIVATE cxx_std_20)
-target_link_libraries(session_tests PRIVATE stereohil_session stereohil_endpoint stereohil_core_clock_host GTest::gtest_main)
+target_compile_definitions(session_tests PRIVATE STEREOHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(session_tests PRIVATE stereohil_run stereohil_session stereohil_transport stereohil_endpoint
+  stereohil_core_clock_host GTest::gtest_main)
 gtest_discover_tests(session_tests DISCOVERY_TIMEOUT 60)

@@ -1,4 +1,5 @@
-// The session engine against the real board endpoint over an in-memory stream, with faults.
+// The session engine against the real board endpoint over an in-memory stream, with faults; its
+// records stored by the run engine's Recorder so the rows can be checked.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -6,23 +7,25 @@
 #include <filesystem>
 #include <random>
 
-#include "fake_board_stream.h"
 #include "stereohil/protocol/codec.h"
 #include "stereohil/protocol/decoder.h"
+#include "stereohil/run/recorder.h"
+#include "stereohil/run/run.h"
 #include "stereohil/session/session.h"
+#include "stereohil/transport/inproc.h"
 
 namespace stereohil {
 namespace {
 
-using testing::FakeBoardStream;
+using FakeBoard = transport::InprocBoard;
 
 // Random texture, right image shifted by a known disparity: enough for the core to match.
-class TextureSource final : public session::FrameSource {
+class TextureSource final : public source::FrameSource {
  public:
   explicit TextureSource(std::size_t n) {
     std::mt19937 rng(7);
     for (std::size_t i = 0; i < n; ++i) {
-      session::SourceFrame f;
+      frame::StereoFrame f;
       f.left.resize(proto::kImagePixels);
       f.right.resize(proto::kImagePixels);
       for (auto& p : f.left) p = static_cast<std::uint8_t>(rng() & 0xFF);
@@ -40,10 +43,10 @@ class TextureSource final : public session::FrameSource {
   std::string content_hash() const override { return "0"; }
   double native_rate_hz() const override { return 26.0; }
   std::size_t size() const override { return frames_.size(); }
-  const session::SourceFrame& frame(std::size_t i) override { return frames_.at(i % frames_.size()); }
+  const frame::StereoFrame& frame(std::size_t i) override { return frames_.at(i % frames_.size()); }
 
  private:
-  std::vector<session::SourceFrame> frames_;
+  std::vector<frame::StereoFrame> frames_;
 };
 
 class SessionTest : public ::testing::Test {
@@ -55,20 +58,27 @@ class SessionTest : public ::testing::Test {
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     store_ = store::Store::open((dir_ / "runs.db").string());
-    store::RunMeta meta;
-    meta.transport = "memory";
-    meta.source = "test:texture";
-    run_id_ = store_->begin_run(meta);
+    recorder_ = std::make_unique<run::Recorder>(*store_);
   }
   void TearDown() override {
     store_.reset();
     std::filesystem::remove_all(dir_);
   }
 
-  session::SessionOutcome run(FakeBoardStream& stream, session::SessionOptions options, std::size_t frames = 10) {
+  session::RunOutcome run(FakeBoard& board, session::SessionOptions options, std::size_t frames = 10) {
     TextureSource source(frames);
-    session::Session s(io_, stream, source, *store_, run_id_, options);
+    return run(board, source, options);
+  }
+  session::RunOutcome run(FakeBoard& board, source::FrameSource& source, session::SessionOptions options) {
+    session::Session s(io_, board.stream(), source, *recorder_, options);
+    session::RunInfo info;
+    info.board_kind = "inproc";
+    info.source = source.spec();
+    info.deadline_ms = s.deadline_ms();
+    recorder_->on_start(info);
+    run_id_ = recorder_->run_id();
     auto outcome = s.run();
+    recorder_->on_end(outcome);
     store_->flush();
     return outcome;
   }
@@ -89,18 +99,19 @@ class SessionTest : public ::testing::Test {
   boost::asio::io_context io_;
   std::filesystem::path dir_;
   std::unique_ptr<store::Store> store_;
+  std::unique_ptr<run::Recorder> recorder_;
   std::int64_t run_id_ = 0;
 };
 
 TEST_F(SessionTest, EveryFrameAnsweredAtMaxRate) {
-  FakeBoardStream stream(io_, {});
+  FakeBoard stream(io_);
   const auto o = run(stream, max_rate(), 40);
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.frames_sent, 40u);
   EXPECT_EQ(o.results_received, 40u);
   EXPECT_EQ(o.frames_lost, 0u);
   EXPECT_EQ(answered_rows(), 40u);
-  EXPECT_EQ(o.board_time_unit, "ns");
+  EXPECT_EQ(o.board_time_unit(), "ns");
   EXPECT_GT(o.board_compute.p50, 0.0);
   ASSERT_TRUE(o.board_link.has_value());
   EXPECT_EQ(o.board_link->frames_dropped, 0u) << "the host overran the board's credits";
@@ -110,12 +121,12 @@ TEST_F(SessionTest, EveryFrameAnsweredAtMaxRate) {
 }
 
 TEST_F(SessionTest, LockstepAndLoopingOverTheSource) {
-  FakeBoardStream stream(io_, {});
+  FakeBoard stream(io_);
   auto options = max_rate();
   options.rate_mode = session::RateMode::kLockstep;
   options.frames = 25;  // source has 10: loops
   const auto o = run(stream, options, 10);
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.results_received, 25u);
   const auto frames = store_->frames(run_id_);
   ASSERT_EQ(frames.size(), 25u);
@@ -129,9 +140,9 @@ TEST_F(SessionTest, LockstepAndLoopingOverTheSource) {
 
 TEST_F(SessionTest, FrameDroppedOnTheLinkIsCountedLost) {
   // Writes: 0 HELLO, 1 CONFIGURE, 2.. frames; write 4 is frame 2.
-  FakeBoardStream stream(io_, {.drop_write = 4});
+  FakeBoard stream(io_, {.drop_write = 4});
   const auto o = run(stream, max_rate(), 10);
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.frames_lost, 1u);
   EXPECT_EQ(o.results_received, 9u);
   const auto frames = store_->frames(run_id_);
@@ -140,9 +151,9 @@ TEST_F(SessionTest, FrameDroppedOnTheLinkIsCountedLost) {
 }
 
 TEST_F(SessionTest, CorruptedFrameIsRejectedByTheBoardAndCounted) {
-  FakeBoardStream stream(io_, {.corrupt_write = 4});
+  FakeBoard stream(io_, {.corrupt_write = 4});
   const auto o = run(stream, max_rate(), 10);
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.frames_lost, 1u);
   EXPECT_EQ(o.results_received, 9u);
   EXPECT_GE(o.errors_from_board, 1u);
@@ -151,20 +162,20 @@ TEST_F(SessionTest, CorruptedFrameIsRejectedByTheBoardAndCounted) {
 }
 
 TEST_F(SessionTest, WriteFailureFailsTheRunAndKeepsWhatArrived) {
-  FakeBoardStream stream(io_, {.fail_write = 6});
+  FakeBoard stream(io_, {.fail_write = 6});
   auto options = max_rate();
   options.rate_mode = session::RateMode::kLockstep;
   const auto o = run(stream, options, 10);
-  EXPECT_EQ(o.status, "failed");
+  EXPECT_EQ(o.status, session::RunStatus::kFailed);
   EXPECT_NE(o.reason.find("write to the board failed"), std::string::npos) << o.reason;
   EXPECT_EQ(o.results_received, 4u);
   EXPECT_EQ(answered_rows(), 4u);
 }
 
 TEST_F(SessionTest, GarbageAndTruncatedFramesFromTheBoardAreCountedAndSurvived) {
-  FakeBoardStream stream(io_, {});
+  FakeBoard stream(io_);
   std::size_t n = 0;
-  stream.on_board_bytes = [&](std::vector<std::uint8_t>& bytes) {
+  stream.stream().on_board_bytes = [&](std::vector<std::uint8_t>& bytes) {
     ++n;
     if (n < 3) return;  // leave the handshake alone
     // A truncated copy of this very frame, then line noise, then the intact frame.
@@ -176,25 +187,25 @@ TEST_F(SessionTest, GarbageAndTruncatedFramesFromTheBoardAreCountedAndSurvived) 
     bytes = std::move(damaged);
   };
   const auto o = run(stream, max_rate(), 10);
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.results_received, 10u);
   const auto& h = o.host_link;
   EXPECT_GE(h.rejected_cobs + h.rejected_short + h.rejected_crc + h.rejected_length, 2u * 10u);
 }
 
 TEST_F(SessionTest, BoardHangingUpMidRunFailsTheRunWithAReason) {
-  FakeBoardStream stream(io_, {.eof_after_results = 3});
+  FakeBoard stream(io_, {.eof_after_results = 3});
   auto options = max_rate();
   options.rate_mode = session::RateMode::kLockstep;
   const auto o = run(stream, options, 10);
-  EXPECT_EQ(o.status, "failed");
+  EXPECT_EQ(o.status, session::RunStatus::kFailed);
   EXPECT_NE(o.reason.find("closed the link"), std::string::npos) << o.reason;
   EXPECT_EQ(answered_rows(), 3u);
 }
 
 TEST_F(SessionTest, SchemaMismatchFailsLoudly) {
-  FakeBoardStream stream(io_, {});
-  stream.on_board_bytes = [](std::vector<std::uint8_t>& bytes) {
+  FakeBoard stream(io_);
+  stream.stream().on_board_bytes = [](std::vector<std::uint8_t>& bytes) {
     std::vector<std::uint8_t> buffer(proto::kMaxEncodedFrame);
     proto::StreamDecoder decoder(proto::ByteSpan(buffer.data(), buffer.size()));
     decoder.feed(proto::ConstByteSpan(bytes.data(), bytes.size()), [&](const proto::Frame& f) {
@@ -210,29 +221,29 @@ TEST_F(SessionTest, SchemaMismatchFailsLoudly) {
     });
   };
   const auto o = run(stream, max_rate(), 5);
-  EXPECT_EQ(o.status, "failed");
+  EXPECT_EQ(o.status, session::RunStatus::kFailed);
   EXPECT_NE(o.reason.find("schema mismatch"), std::string::npos) << o.reason;
   EXPECT_EQ(o.frames_sent, 0u);
 }
 
 TEST_F(SessionTest, SilentBoardTimesOutTheHandshake) {
-  FakeBoardStream stream(io_, {.board_silent = true});
+  FakeBoard stream(io_, {.board_silent = true});
   auto options = max_rate();
   options.handshake_timeout = std::chrono::milliseconds(300);
   options.hello_retry = std::chrono::milliseconds(50);
   const auto o = run(stream, options, 5);
-  EXPECT_EQ(o.status, "failed");
+  EXPECT_EQ(o.status, session::RunStatus::kFailed);
   EXPECT_NE(o.reason.find("no BOARD_INFO"), std::string::npos) << o.reason;
-  EXPECT_GE(stream.writes(), 3u) << "HELLO is retried while the board is silent";
+  EXPECT_GE(stream.stream().writes(), 3u) << "HELLO is retried while the board is silent";
 }
 
 TEST_F(SessionTest, FixedRateFollowsAnAbsoluteSchedule) {
-  FakeBoardStream stream(io_, {});
+  FakeBoard stream(io_);
   auto options = max_rate();
   options.rate_mode = session::RateMode::kFixed;
   options.rate_hz = 200.0;
   const auto o = run(stream, options, 20);
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.pacing_error_ms.count, 20u);
   const auto frames = store_->frames(run_id_);
   ASSERT_EQ(frames.size(), 20u);
@@ -251,7 +262,7 @@ TEST_F(SessionTest, FixedRateFollowsAnAbsoluteSchedule) {
 
 // A closed-loop stand-in: each frame exists only after the previous result, attempts restart
 // with a board reset, and the mission ends by itself.
-class LoopSource final : public session::FrameSource {
+class LoopSource final : public source::FrameSource {
  public:
   LoopSource() : texture_(1) {}
   std::string spec() const override { return "test:loop"; }
@@ -260,12 +271,12 @@ class LoopSource final : public session::FrameSource {
   std::size_t size() const override { return 0; }
   bool closed_loop() const override { return true; }
   bool finished() const override { return results_.size() >= 12; }
-  const session::SourceFrame& frame(std::size_t i) override {
+  const frame::StereoFrame& frame(std::size_t i) override {
     EXPECT_EQ(i, results_.size()) << "frame asked for before the previous result";
     frame_ = texture_.frame(0);
-    frame_.reset_board = (i == 6);
     return frame_;
   }
+  bool reset_board_before(std::size_t i) const override { return i == 6; }
   void on_result(std::size_t i, const proto::Result* r) override {
     EXPECT_EQ(i, results_.size());
     results_.push_back(r != nullptr ? std::optional<proto::Result>(*r) : std::nullopt);
@@ -275,16 +286,15 @@ class LoopSource final : public session::FrameSource {
 
  private:
   TextureSource texture_;
-  session::SourceFrame frame_;
+  frame::StereoFrame frame_;
 };
 
 TEST_F(SessionTest, ClosedLoopRunsLockstepResetsTheBoardBetweenAttemptsAndEnds) {
-  FakeBoardStream stream(io_, {});
+  FakeBoard stream(io_);
   LoopSource source;
   auto options = max_rate();  // overridden: a closed loop is always lockstep
-  session::Session s(io_, stream, source, *store_, run_id_, options);
-  const auto o = s.run();
-  EXPECT_EQ(o.status, "completed") << o.reason;
+  const auto o = run(stream, source, options);
+  EXPECT_EQ(o.status, session::RunStatus::kCompleted) << o.reason;
   EXPECT_EQ(o.frames_sent, 12u);
   ASSERT_EQ(source.results_.size(), 12u);
   EXPECT_EQ(o.board_resets, 1u);
@@ -304,7 +314,7 @@ TEST(LinkBudget, SerialRatesAgainstTheFrameSize) {
   EXPECT_TRUE(slow.limited);
   EXPECT_GT(slow.wire_bytes_per_pair, proto::kFramePairBytes);
   EXPECT_LT(slow.wire_bytes_per_pair, proto::kFramePairBytes + 200);
-  EXPECT_NEAR(slow.effective_hz, 3.7, 0.05);  // SPEC §2: 921600 baud carries 3.7 pairs/s
+  EXPECT_NEAR(slow.effective_hz, 3.7, 0.05);  // docs/DESIGN.md "Budgets": 921600 baud carries 3.7 pairs/s
   const auto fast = session::plan_link({"serial", 1050000.0, "10.5 Mbaud 8N1"}, o);
   EXPECT_FALSE(fast.limited);
   EXPECT_DOUBLE_EQ(fast.effective_hz, 26.0);
@@ -315,11 +325,72 @@ TEST(LinkBudget, SerialRatesAgainstTheFrameSize) {
 TEST(Percentiles, NearestRank) {
   std::vector<double> v;
   for (int i = 1; i <= 100; ++i) v.push_back(i);
-  const auto p = session::percentiles(v);
+  const auto p = stats::percentiles(v);
   EXPECT_EQ(p.p50, 50);
   EXPECT_EQ(p.p95, 95);
   EXPECT_EQ(p.p99, 99);
   EXPECT_EQ(p.max, 100);
+}
+
+}  // namespace
+}  // namespace stereohil
+
+namespace stereohil {
+namespace {
+
+// Any observer plugs into the run engine; the session knows nothing of it.
+class FrameCounter final : public session::RunObserver {
+ public:
+  void on_start(const session::RunInfo& info) override { started = info.board_kind == "inproc"; }
+  void on_frame(const session::FrameRecord& r) override {
+    ++frames;
+    if (r.result != nullptr) ++results;
+    if (r.pair != nullptr && r.pair->left.size() == proto::kImagePixels) ++with_pixels;
+  }
+  void on_end(const session::RunOutcome& o) override { ended_with = o.results_received; }
+  bool started = false;
+  std::size_t frames = 0, results = 0, with_pixels = 0, ended_with = 0;
+};
+
+TEST(RunEngine, AnObserverSeesEveryFrameOfARun) {
+  run::RunSpec spec;
+  spec.board = "inproc";
+  spec.source = std::string("recording:") + STEREOHIL_SOURCE_DIR + "/recordings/aloe-pan";
+  spec.rate = "max";
+  spec.frames = 20;
+  FrameCounter a, b;
+  const auto outcome = run::run(spec, {&a, &b});
+  EXPECT_EQ(outcome.status, session::RunStatus::kCompleted) << outcome.reason;
+  for (const FrameCounter* c : {&a, &b}) {
+    EXPECT_TRUE(c->started);
+    EXPECT_EQ(c->frames, 20u);
+    EXPECT_EQ(c->results, 20u);
+    EXPECT_EQ(c->with_pixels, 20u);
+    EXPECT_EQ(c->ended_with, 20u);
+  }
+}
+
+TEST(RunEngine, ABadSpecIsRefusedBeforeAnyObserverHearsOfIt) {
+  FrameCounter c;
+  run::RunSpec spec;
+  spec.board = "inproc";
+  spec.source = "recording:/nonexistent/recording";
+  try {
+    run::run(spec, {&c});
+    ADD_FAILURE() << "no error";
+  } catch (const run::RunError& e) {
+    EXPECT_EQ(e.kind, run::RunError::Kind::kInput);
+  }
+  spec.source = std::string("recording:") + STEREOHIL_SOURCE_DIR + "/recordings/aloe-pan";
+  spec.rate = "fast";
+  try {
+    run::run(spec, {&c});
+    ADD_FAILURE() << "no error";
+  } catch (const run::RunError& e) {
+    EXPECT_EQ(e.kind, run::RunError::Kind::kUsage);
+    EXPECT_NE(std::string(e.what()).find("--rate fast"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(c.started);
 }
 
 }  // namespace

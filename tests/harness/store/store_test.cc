@@ -240,7 +240,9 @@ TEST_F(StoreWrites, AllRowKindsRoundTripAfterFlush) {
       EventRow e{i * 1000, "board-log", "info", "frame " + std::to_string(i)};
       events.push_back(e);
       s->add_event(run, e);
-      LinkStatsRow l{i * 1000, i % 200 == 0 ? "host" : "board", i, 24600 * i, 40 * i, i, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+      const auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
+      LinkStatsRow l{i * 1000, i % 200 == 0 ? "host" : "board",
+                     proto::LinkStats{u(i), u(24600 * i), u(40 * i), u(i), 1, 2, 3, 4, 5, 6, 7, 8, 9}};
       links.push_back(l);
       s->add_link_stats(run, l);
     }
@@ -356,7 +358,7 @@ TEST_F(StoreWrites, ManyProducerThreads) {
         s->add_gates(run, {GateRow{seq, 0, false, 1, 2, 3, 4, 0, 0.5, 2, 0, 0, 0, 0}});
         s->add_control(run, ControlRow{seq, 0, 0, false, 1, 0, 0, 0, 0, 0, 0});
         if (i % 50 == 0) s->add_event(run, {seq, "protocol", "debug", "t" + std::to_string(t)});
-        if (i % 500 == 0) s->add_link_stats(run, LinkStatsRow{seq, "host", seq, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+        if (i % 500 == 0) s->add_link_stats(run, LinkStatsRow{seq, "host", proto::LinkStats{static_cast<uint32_t>(seq)}});
         if (i % 1000 == 999) s->flush();  // flushes racing with other producers
       }
     });

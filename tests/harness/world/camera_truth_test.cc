@@ -59,9 +59,9 @@ TEST(Truth, DoorCornersAreTheAnalyticProjectionOfTheFrameCentreLine) {
   s.add_open_door(wall, 10.0 + 0.4, 0.9, 1.9, 0.10);  // centre at y = -0.4 (to the camera's right)
   const CameraModel cam;
   const Pose pose = test::camera_at(0, 0);
-  const auto truth = frame_truth(s, cam, pose);
+  const auto truth = object_truth(s, cam, pose);
   ASSERT_EQ(truth.size(), 1u);
-  const FrameTruth& t = truth[0];
+  const ObjectTruth& t = truth[0];
   EXPECT_TRUE(t.in_front);
   EXPECT_TRUE(t.in_view);
   EXPECT_GT(t.visible, 0.99);
@@ -89,7 +89,7 @@ TEST(Truth, CornersStayInImageOrderBehindTheFrame) {
   s.add_open_door(wall, 10.0, 0.9, 1.9, 0.10);
   const CameraModel cam;
   // From the far side looking back (-x): TL must still be the image's top-left.
-  const auto t = frame_truth(s, cam, test::camera_at(6.0, 0.0, kPi))[0];
+  const auto t = object_truth(s, cam, test::camera_at(6.0, 0.0, kPi))[0];
   ASSERT_TRUE(t.in_view);
   EXPECT_LT(t.corners[0][0], t.corners[1][0]);
   EXPECT_LT(t.corners[3][0], t.corners[2][0]);
@@ -103,15 +103,15 @@ TEST(Truth, OutOfViewOccludedAndBehind) {
   // A second wall between the camera and the door hides it.
   s.add_wall({1.5, 3.0}, {1.5, -3.0}, 0.0, 5.0);
   const CameraModel cam;
-  const auto hidden = frame_truth(s, cam, test::camera_at(0, 0))[0];
+  const auto hidden = object_truth(s, cam, test::camera_at(0, 0))[0];
   EXPECT_TRUE(hidden.in_view);
   EXPECT_EQ(hidden.visible, 0.0);
   // Too close: the top bar leaves the image.
-  const auto close = frame_truth(s, cam, test::camera_at(2.0, 0))[0];
+  const auto close = object_truth(s, cam, test::camera_at(2.0, 0))[0];
   EXPECT_TRUE(close.in_front);
   EXPECT_FALSE(close.in_view);
   // Facing away.
-  const auto behind = frame_truth(s, cam, test::camera_at(0, 0, kPi))[0];
+  const auto behind = object_truth(s, cam, test::camera_at(0, 0, kPi))[0];
   EXPECT_FALSE(behind.in_front);
   EXPECT_FALSE(behind.in_view);
 }

@@ -19,7 +19,7 @@ proto::Result steer_to(const ClosedLoopFrame& f, FrameKind kind,
   proto::Result r;
   r.control.state = state;
   double best = 1e9;
-  for (const FrameTruth& t : f.frame.truth.frames) {
+  for (const ObjectTruth& t : f.frame.truth.frames) {
     if (t.kind != kind || !t.in_front || t.visible < 0.3 || t.distance_m > best) continue;
     best = t.distance_m;
     r.control.turn_rate_rps = static_cast<float>(std::clamp(-3.0 * t.bearing_rad, -1.0, 1.0));

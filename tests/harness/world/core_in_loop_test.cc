@@ -11,7 +11,7 @@
 
 #include "stereohil/core/pipeline.h"
 #include "stereohil/world/closed_loop.h"
-#include "stereohil/world/detection.h"
+#include "stereohil/frame/door_score.h"
 #include "stereohil/world/scenes.h"
 
 namespace stereohil::world {
@@ -30,9 +30,10 @@ TEST(CoreOnRenderedFrames, SnakeGateFindsTheDoorAtItsProjectedPosition) {
   int expected = 0, hits = 0, fp = 0;
   double worst_centre = 0, worst_bearing = 0, sum_hw = 0;
   for (std::size_t i = 0; i < seq.size(); ++i) {
-    const StereoFrame f = seq.frame(i);
+    const RenderedPair f = seq.frame(i);
     pipe->process(f.left.data(), f.right.data(), &r);
-    const DetectionScore s = score_door(f.truth, r.door_valid != 0, r.door);
+    const auto doors = doors_to_detect(f.truth);
+    const frame::DoorScore s = frame::score_door(doors, &r);
     fp += s.false_positive;
     if (!s.expected) continue;
     ++expected;
@@ -40,8 +41,7 @@ TEST(CoreOnRenderedFrames, SnakeGateFindsTheDoorAtItsProjectedPosition) {
     ++hits;
     worst_centre = std::max(worst_centre, s.centre_error_px);
     worst_bearing = std::max(worst_bearing, std::fabs(s.bearing_error_rad));
-    const FrameTruth& t = f.truth.frames[static_cast<std::size_t>(s.frame)];
-    sum_hw += r.door.half_width - t.half_width;
+    sum_hw += r.door.half_width - doors[static_cast<std::size_t>(s.matched)].half_width();
   }
   ASSERT_GT(expected, 40);  // the approach keeps the door in view down to ~1.9 m
   EXPECT_GE(hits, expected * 9 / 10) << hits << " of " << expected;
@@ -57,7 +57,7 @@ TEST(CoreOnRenderedFrames, StereoMatchesTheTruthDisparity) {
   proto::Result r;
   std::vector<double> err;
   for (std::size_t i = 0; i < seq.size(); i += 5) {
-    const StereoFrame f = seq.frame(i);
+    const RenderedPair f = seq.frame(i);
     pipe->process(f.left.data(), f.right.data(), &r);
     const core::DisparityMap& m = pipe->disparity();
     for (std::size_t k = 0; k < f.truth.disparity.size(); ++k) {
@@ -80,9 +80,9 @@ TEST(CoreOnRenderedFrames, WindowsAndPicturesAreNotDoors) {
   proto::Result r;
   int fp = 0, detections = 0;
   for (std::size_t i = 0; i < seq.size(); ++i) {
-    const StereoFrame f = seq.frame(i);
+    const RenderedPair f = seq.frame(i);
     pipe->process(f.left.data(), f.right.data(), &r);
-    const DetectionScore s = score_door(f.truth, r.door_valid != 0, r.door);
+    const frame::DoorScore s = frame::score_door(doors_to_detect(f.truth), &r);
     fp += s.false_positive;
     detections += s.detected;
   }

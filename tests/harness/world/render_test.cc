@@ -24,8 +24,8 @@ TEST(Render, DarkBarsAppearAtTheProjectedDoorCorners) {
   s.add_open_door(wall, 10.0 + 0.2, 0.9, 1.9, 0.10);
   s.add_wall({6.0, 10.0}, {6.0, -10.0}, 0.0, 5.0);  // the next space, seen through the door
   Renderer r(s, {}, test::clean());
-  const StereoFrame f = r.render_frame(test::camera_at(0, 0), 0);
-  const FrameTruth& t = f.truth.frames[0];
+  const RenderedPair f = r.render_frame(test::camera_at(0, 0), 0);
+  const ObjectTruth& t = f.truth.frames[0];
   ASSERT_TRUE(t.in_view);
   const auto& c = t.corners;
   // Along the left post's centre line (TL -> BL) and the top bar (TL -> TR), stopping short of
@@ -58,7 +58,7 @@ TEST(Render, DisparityOfAFrontoParallelPlaneIsFocalTimesBaselineOverDepth) {
     Scene s(1);
     test::add_facing_wall(s, z);
     Renderer r(s, {}, test::clean());
-    const StereoFrame f = r.render_frame(test::camera_at(0, 0), 0);
+    const RenderedPair f = r.render_frame(test::camera_at(0, 0), 0);
     const std::size_t floor_free = 128 * 40;  // rows above the horizon: the plane everywhere
     for (std::size_t i = 0; i < floor_free; ++i) {
       ASSERT_NEAR(f.truth.disparity[i], kFB / z, 1e-4) << "pixel " << i << " at depth " << z;
@@ -73,7 +73,7 @@ TEST(Render, TheRightImageIsTheLeftShiftedByTheDisparity) {
     Scene s(5);
     test::add_facing_wall(s, z);
     Renderer r(s, {}, test::clean());
-    const StereoFrame f = r.render_frame(test::camera_at(0, 0), 0);
+    const RenderedPair f = r.render_frame(test::camera_at(0, 0), 0);
     const double d = kFB / z;
     std::vector<double> found;
     for (int y = 8; y < 40; y += 8) {
@@ -92,7 +92,7 @@ TEST(Render, TextureHasGradientsForTheSparseMatcherAndStaysOutOfTheDoorColour) {
   Scene s(2);
   test::add_facing_wall(s, 2.5);
   Renderer r(s);
-  const StereoFrame f = r.render_frame(test::camera_at(0, 0), 0);
+  const RenderedPair f = r.render_frame(test::camera_at(0, 0), 0);
   int peaks = 0, dark = 0;
   for (int y = 0; y < 40; ++y) {
     for (int x = 2; x < 126; ++x) {
@@ -103,7 +103,7 @@ TEST(Render, TextureHasGradientsForTheSparseMatcherAndStaysOutOfTheDoorColour) {
       if (f.left[static_cast<std::size_t>(y * 128 + x)] <= 108) ++dark;
     }
   }
-  // SPEC §3.1: gradient peaks above 20 are where the core evaluates; want plenty of them.
+  // The core evaluates at gradient peaks above 20 (docs/DESIGN.md "Stereo"); want plenty of them.
   EXPECT_GT(peaks, 40 * 124 / 10);
   EXPECT_EQ(dark, 0);  // walls never look like a door frame
 }
@@ -116,7 +116,7 @@ TEST(Render, DeterministicPerSeedAndFrame) {
   }
   Renderer a(s1, {}, {}, 7), b(s2, {}, {}, 7), c(s3, {}, {}, 8);
   const Pose p = test::camera_at(0.3, 0.2, 0.1);
-  const StereoFrame fa = a.render_frame(p, 11), fb = b.render_frame(p, 11);
+  const RenderedPair fa = a.render_frame(p, 11), fb = b.render_frame(p, 11);
   EXPECT_EQ(fa.left, fb.left);
   EXPECT_EQ(fa.right, fb.right);
   EXPECT_EQ(fa.left, a.render_frame(p, 11).left);  // the renderer keeps no state between frames

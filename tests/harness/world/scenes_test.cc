@@ -50,10 +50,10 @@ TEST(Scenes, EveryScriptedSceneShowsItsDoorsWithTruth) {
     ASSERT_EQ(seq.size(), 24u);
     int with_door = 0;
     for (std::size_t i = 0; i < seq.size(); i += 4) {
-      const StereoFrame f = seq.frame(i);
+      const RenderedPair f = seq.frame(i);
       ASSERT_EQ(f.left.size(), 128u * 96);
       ASSERT_EQ(f.truth.disparity.size(), 128u * 96);
-      for (const FrameTruth& t : f.truth.frames) {
+      for (const ObjectTruth& t : f.truth.frames) {
         if ((t.kind == FrameKind::kOpenDoor || t.kind == FrameKind::kGate) && t.in_view && t.visible > 0.9) {
           ++with_door;
           break;

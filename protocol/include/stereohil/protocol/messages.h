@@ -11,7 +11,7 @@ namespace stereohil::proto {
 
 constexpr std::uint8_t kProtocolVersion = 1;
 
-// Image geometry of the board in stereo mode (SPEC §2).
+// Image geometry of the board in stereo mode (docs/DESIGN.md "The board").
 constexpr std::uint16_t kImageWidth = 128;
 constexpr std::uint16_t kImageHeight = 96;
 constexpr std::size_t kImagePixels = std::size_t{kImageWidth} * kImageHeight;  // 12,288
@@ -46,7 +46,7 @@ constexpr bool is_known_type(std::uint8_t t) { return t >= 0x01 && t <= 0x0D; }
 constexpr std::uint16_t kFlagFromBoard = 0x0001;  // set on every board -> host message
 constexpr std::uint16_t kFlagKnownMask = 0x0001;  // other bits are reserved, sent as 0, ignored
 
-// Unit of board timestamps and stage timings (SPEC §5).
+// Unit of board timestamps and stage timings (docs/DESIGN.md "Timing domains").
 enum class ClockUnit : std::uint8_t {
   kNanoseconds = 0,   // host stub: steady clock
   kInstructions = 1,  // emulated board: TIM2 under -icount shift=0
@@ -87,9 +87,9 @@ struct BoardInfo {
   std::uint64_t clock_hz = 0;         // board clock ticks per second (0 for instructions)
 };
 
-// All algorithm parameters (SPEC §3). The firmware core uses this very struct as its
-// configuration (core::Params), so CONFIGURE maps onto it 1:1. Defaults are the paper's /
-// reference firmware's values.
+// All algorithm parameters (docs/DESIGN.md "Algorithms", which also gives each default's
+// origin). The firmware core uses this very struct as its configuration (core::Params), so
+// CONFIGURE maps onto it 1:1.
 struct AlgorithmParams {
   // PRNG seed for the snake-gate samples (xorshift32; 0 is replaced by a fixed non-zero value).
   std::uint32_t seed = 0x2545F491u;

@@ -1,4 +1,4 @@
-// Heading control and the door fly-through state machine (SPEC §3.5).
+// Heading control and the door fly-through state machine (docs/DESIGN.md "Control").
 //
 // Conventions (all angles in rad, rates in rad/s):
 //  - Positive heading and positive turn rate are to the LEFT (counter-clockwise seen from above),
@@ -26,7 +26,7 @@
 //  OFFSET      on entry set-point -= droplet.turn_direction * offset_angle_rad (away from the side
 //              the droplet would escape to), held for round(offset_time_s / frame_period_s) frames
 //              (>= 1), then -> EXPLORE.
-// TRACK_DOOR has no timeout (SPEC: only a close door ends it).
+// TRACK_DOOR has no timeout: only a close door ends it (docs/DESIGN.md "Control").
 #pragma once
 #include <cstdint>
 

@@ -1,4 +1,4 @@
-// Droplet obstacle avoidance (SPEC §3.2; Tijmons et al., IEEE T-RO 33(4), 2017).
+// Droplet obstacle avoidance (docs/DESIGN.md "Droplet"; Tijmons et al., IEEE T-RO 33(4), 2017).
 //
 // Geometry (horizontal plane seen from above, camera frame: x to the right, z forward along the
 // flight direction, camera at the origin; y down):

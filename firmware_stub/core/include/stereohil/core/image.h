@@ -13,7 +13,7 @@ constexpr int kWidth = proto::kImageWidth;    // 128
 constexpr int kHeight = proto::kImageHeight;  // 96
 constexpr std::size_t kPixels = proto::kImagePixels;
 
-// Field of view of the TCM8230MD pair in stereo mode (SPEC §2), radians.
+// Field of view of the TCM8230MD pair in stereo mode (docs/DESIGN.md "The board"), radians.
 constexpr float kFovXRad = 57.4f * 3.14159265f / 180.0f;
 constexpr float kFovYRad = 44.5f * 3.14159265f / 180.0f;
 

@@ -1,4 +1,4 @@
-// Snake-gate detector (SPEC §3.3; Scheper et al., ICRA 2018) and door filters (§3.4).
+// Snake-gate detector (docs/DESIGN.md "Snake-gate"; Scheper et al., ICRA 2018) and door filters ("Door filters").
 //
 // Coordinates: pixels, origin at the top-left pixel centre, x right, y down.
 //
@@ -24,7 +24,7 @@
 // Samples falling inside a kept gate (its rectangle grown by the bar half-thickness + 1.5 px,
 // corners in TL, TR, BR, BL order, a proper convex-polygon test) are skipped without a search.
 //
-// Snake neighbour order (SPEC §3.3), going up (dy < 0):
+// Snake neighbour order (docs/DESIGN.md "Snake-gate"), going up (dy < 0):
 //   (0,-1), (0,-2), (+1,-1), (-1,-1), (+1,-2), (-1,-2), (+2,-2), (-2,-2)
 // going down: the same with dy negated; going left/right: the up/down lists transposed
 // ((dx,dy) -> (dy,dx)). The first in-range, in-image neighbour is taken; the snake stops when none

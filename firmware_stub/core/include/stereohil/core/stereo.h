@@ -1,4 +1,4 @@
-// Sparse SAD stereo (SPEC §3.1).
+// Sparse SAD stereo (docs/DESIGN.md "Stereo").
 //
 // Fixed-point convention of the disparity map: value = round(d * kDisparityScale), d in pixels,
 // x_right = x_left - d, every entry at the LEFT (reference) image position. 0 means "no match".

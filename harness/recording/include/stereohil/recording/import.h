@@ -1,4 +1,4 @@
-// Importers: plain image folders and captures in the legacy wire format (SPEC §2).
+// Importers: plain image folders and captures in the legacy wire format (docs/DESIGN.md "The board").
 #pragma once
 
 #include <cstdint>
@@ -51,7 +51,7 @@ struct LegacyCaptureStats {
 class LegacyCaptureParser {
  public:
   // Called once per complete image; byte_offset is where its start-of-message marker began.
-  using ImageCallback = std::function<void(StereoFrame&& frame, uint64_t byte_offset)>;
+  using ImageCallback = std::function<void(frame::StereoFrame&& frame, uint64_t byte_offset)>;
 
   explicit LegacyCaptureParser(ImageCallback on_image, int width = 128, int height = 96);
   void feed(std::span<const uint8_t> bytes);

@@ -13,11 +13,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "stereohil/frame/stereo_frame.h"
+
 namespace stereohil::recording {
 
 // One line naming the file and field at fault, e.g.
 // "recordings/x/manifest.json: frames[3].left: file not found: frames/000003_L.png".
-// The CLI prints it as it is and exits 2 (SPEC §10).
+// The CLI prints it as it is and exits 2 (bad input).
 struct RecordingError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -27,21 +29,17 @@ inline constexpr int kFormatVersion = 1;
 // Names the algorithm behind Recording::content_hash(), for provenance records.
 inline constexpr std::string_view kContentHashAlgorithm = "crc64-xz/stereohil-recording-v1";
 
-struct DoorTruth {
-  // TL, TR, BR, BL in left-image pixels, origin at the centre of the top-left pixel.
-  std::array<std::array<float, 2>, 4> corners{};
-  bool in_view = true;
-};
-
-struct FrameTruth {
+// A frame's ground truth as the manifest names it: the disparity file and the doors. The doors'
+// corners are kept at float precision, as the manifest stores them.
+struct TruthEntry {
   std::string disparity_path;  // relative to the recording; empty = no disparity truth
-  std::vector<DoorTruth> doors;
+  std::vector<frame::DoorTruth> doors;
 };
 
 struct FrameInfo {
   int64_t t_ns = 0;
   std::string left_path, right_path;  // relative to the recording, as written in the manifest
-  std::optional<FrameTruth> truth;
+  std::optional<TruthEntry> truth;
 };
 
 struct Manifest {
@@ -54,12 +52,6 @@ struct Manifest {
   std::filesystem::path dir;
 };
 
-struct StereoFrame {
-  std::vector<uint8_t> left, right;  // width * height each, row-major
-  int64_t t_ns = 0;
-  std::optional<FrameTruth> truth;
-};
-
 class Recording {
  public:
   // Parses the manifest and checks every referenced file (present, a PNG that decodes,
@@ -70,9 +62,10 @@ class Recording {
   const Manifest& manifest() const { return manifest_; }
   size_t size() const { return manifest_.frames.size(); }
 
-  // Reads and decodes frame i from disk (nothing is cached, so memory does not grow with the
-  // length of the recording). Throws RecordingError if a file changed since open().
-  StereoFrame load(size_t i) const;
+  // Reads and decodes frame i from disk, with its ground truth (doors and disparity) when the
+  // manifest has any; nothing is cached, so memory does not grow with the length of the
+  // recording. Throws RecordingError if a file changed since open().
+  frame::StereoFrame load(size_t i) const;
 
   // Frame i's disparity truth, d = value / 256, 0 = unknown; empty if the frame has none.
   std::vector<uint16_t> load_truth_disparity(size_t i) const;
@@ -91,7 +84,7 @@ class Recording {
   std::string content_hash_;
 };
 
-// The DelFly Explorer stereo board's nominal camera (SPEC §2), for recordings of that board.
+// The DelFly Explorer stereo board's nominal camera (docs/DESIGN.md "The board"), for recordings of that board.
 nlohmann::json delfly_camera();
 
 }  // namespace stereohil::recording

@@ -17,7 +17,7 @@ struct RecordingInfo {
   std::string name;  // required, non-empty
   std::string description;
   std::string citation;
-  double rate_hz = 26.0;
+  double rate_hz = board::kCameraRateHz;
   int width = 128;
   int height = 96;
   nlohmann::json camera = delfly_camera();
@@ -32,10 +32,10 @@ class RecordingWriter {
   // Creates dir; refuses one that exists and is not empty. Throws RecordingError.
   RecordingWriter(std::filesystem::path dir, RecordingInfo info);
 
-  // frame.left/right: width * height bytes each; t_ns must increase strictly. Door truth comes
-  // from frame.truth (its disparity_path is ignored: the writer names the file); disparity truth
-  // from truth_disparity (width * height values, d = value / 256, 0 = unknown) when non-empty.
-  void add(const StereoFrame& frame, std::span<const uint16_t> truth_disparity = {});
+  // frame.left/right: width * height bytes each; t_ns must increase strictly. frame.truth, when
+  // present, is written with the frame: its doors, and its disparity (width * height values,
+  // d = value / 256, 0 = unknown) as truth/NNNNNN_disp16.png when non-empty.
+  void add(const frame::StereoFrame& frame);
 
   size_t size() const { return frames_.size(); }
 

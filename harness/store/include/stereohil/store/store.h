@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "stereohil/protocol/messages.h"
 #include "stereohil/store/error.h"
 
 namespace stereohil::store {
@@ -91,15 +92,13 @@ struct EventRow {
   bool operator==(const EventRow&) const = default;
 };
 
+// A LINK_STATS snapshot; the table has one column per counter, named as on the wire.
 struct LinkStatsRow {
   int64_t t_ns = 0;  // host steady clock when the figures were taken
   std::string side;  // "host" | "board"
-  int64_t frames_ok = 0, bytes_received = 0, bytes_sent = 0, frames_sent = 0;
-  int64_t rejected_cobs = 0, rejected_short = 0, rejected_oversize = 0, rejected_crc = 0;
-  int64_t rejected_version = 0, rejected_type = 0, rejected_length = 0, rejected_payload = 0;
-  int64_t frames_dropped = 0;
+  proto::LinkStats counters;
 
-  bool operator==(const LinkStatsRow&) const = default;
+  bool operator==(const LinkStatsRow& o) const;
 };
 
 // One frame of a closed-loop flight: the vehicle's pose in the world (x, y, z m; yaw rad,

@@ -1,4 +1,4 @@
-// The board's stereo camera (SPEC §2) as a rectified pinhole pair.
+// The board's stereo camera (docs/DESIGN.md "The board") as a rectified pinhole pair.
 //
 // Image coordinates: pixels, origin at the CENTRE of the top-left pixel, x right, y down (the
 // core's convention). The principal point is the image centre (63.5, 47.5), as the core's droplet
@@ -8,19 +8,20 @@
 #pragma once
 #include <optional>
 
+#include "stereohil/board_spec.h"
 #include "stereohil/world/math.h"
 
 namespace stereohil::world {
 
 struct CameraModel {
-  int width = 128;
-  int height = 96;
-  // 64 / tan(57.4 deg / 2); the same focal length serves both axes (square pixels), giving a
-  // vertical FOV of 44.7 deg against the nominal 44.5.
-  double focal_px = 116.9;
-  double cx = 63.5;
-  double cy = 47.5;
-  double baseline_m = 0.06;
+  int width = board::kWidth;
+  int height = board::kHeight;
+  // The same focal length serves both axes (square pixels), giving a vertical FOV of 44.7 deg
+  // against the nominal 44.5.
+  double focal_px = board::kFocalPx;
+  double cx = board::kPrincipalX;
+  double cy = board::kPrincipalY;
+  double baseline_m = board::kBaselineM;
 
   double disparity_at_depth(double z_m) const { return focal_px * baseline_m / z_m; }
 };
@@ -38,8 +39,5 @@ std::optional<Projection> project(const CameraModel& cam, const Pose& pose, Vec3
 
 // True when (x, y) lies on the image (between the outer pixel edges).
 bool in_image(const CameraModel& cam, double x, double y);
-
-// Bearing of an image column in the core's convention: (x - 64) / 128 * FOVx, positive right.
-double core_bearing(double x);
 
 }  // namespace stereohil::world

@@ -1,4 +1,4 @@
-// Closed-loop flights with the board in the loop (SPEC §6): the renderer driven by the vehicle
+// Closed-loop flights with the board in the loop (docs/DESIGN.md "Honest simulation"): the renderer driven by the vehicle
 // model, which obeys the board's results, with mission bookkeeping.
 //
 // Lockstep protocol (what the harness does each frame):
@@ -123,7 +123,7 @@ struct ClosedLoopFrame {
   bool attempt_start = false;
   bool reset_board = false;  // see the header comment
   bool held = false;
-  StereoFrame frame;         // images + truth (pose, frames, obstacle distance, disparity)
+  RenderedPair frame;         // images + truth (pose, frames, obstacle distance, disparity)
 };
 
 class ClosedLoopWorld {

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "stereohil/frame/stereo_frame.h"
 #include "stereohil/world/camera.h"
 #include "stereohil/world/scene.h"
 
@@ -24,11 +25,11 @@ struct RenderOptions {
 };
 
 // Truth of one frame object (door, gate or distractor) in the LEFT image.
-struct FrameTruth {
+struct ObjectTruth {
   int frame = -1;  // index into Scene::frames()
   FrameKind kind = FrameKind::kOpenDoor;
   std::string name;
-  // Centre line of the frame bars (SPEC §3.6: what the core reports), TL, TR, BR, BL in pixels
+  // Centre line of the frame bars (what the core reports, docs/DESIGN.md "Snake-gate"), TL, TR, BR, BL in pixels
   // (origin at the top-left pixel centre). For 3-sided frames BL/BR are the posts' bottom ends.
   // Only meaningful when in_front.
   std::array<std::array<double, 2>, 4> corners{};
@@ -43,7 +44,7 @@ struct FrameTruth {
 
 struct Truth {
   Pose pose;
-  std::vector<FrameTruth> frames;  // every frame object of the scene, in Scene::frames() order
+  std::vector<ObjectTruth> frames;  // every frame object of the scene, in Scene::frames() order
   // Nearest obstacle straight ahead (horizontal, along the heading) within the vehicle's width
   // (2 x 0.14 m); +infinity when nothing is within 30 m. Door openings do not count.
   double obstacle_distance_m = 0;
@@ -52,7 +53,7 @@ struct Truth {
   std::vector<float> disparity;
 };
 
-struct StereoFrame {
+struct RenderedPair {
   std::vector<std::uint8_t> left, right;  // 128 x 96 gray, row-major
   Truth truth;
 };
@@ -65,7 +66,16 @@ double obstacle_distance(const Scene& scene, const Pose& pose, double half_width
                          double max_range_m = 30.0);
 
 // Truth of the frame objects seen from `pose` (no disparity).
-std::vector<FrameTruth> frame_truth(const Scene& scene, const CameraModel& cam, const Pose& pose);
+std::vector<ObjectTruth> object_truth(const Scene& scene, const CameraModel& cam, const Pose& pose);
+
+// The doors the board is asked to find in a rendered frame: open doors and gates in front of the
+// camera with at least 30 % of their centre line visible. One must be detected when it is wholly
+// in the image and at least half visible; a door less visible than that may be reported or not.
+std::vector<frame::DoorTruth> doors_to_detect(const Truth& truth);
+// The truth that travels with a rendered pair: those doors and the disparity (KITTI convention).
+frame::FrameTruth frame_truth(const Truth& truth);
+// The rendered pair as the data path carries it, stamped with the frame's simulated time.
+frame::StereoFrame to_stereo_frame(const RenderedPair& pair, double t_s);
 
 class Renderer {
  public:
@@ -84,7 +94,7 @@ class Renderer {
               std::uint8_t* right, float* disparity = nullptr);
 
   // Images plus all truth.
-  StereoFrame render_frame(const Pose& pose, std::uint64_t frame_index);
+  RenderedPair render_frame(const Pose& pose, std::uint64_t frame_index);
 
   const CameraModel& camera() const { return cam_; }
   const RenderOptions& options() const { return opt_; }

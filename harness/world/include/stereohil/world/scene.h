@@ -71,7 +71,7 @@ struct Panel {
 enum class ObjectKind : std::uint8_t { kWall, kFloor, kCeiling, kBox, kFrame };
 
 // Door-like things. Doors and gates are what the detector should report; the rest are
-// distractors (SPEC §6).
+// distractors (closed doors, windows, picture frames).
 enum class FrameKind : std::uint8_t {
   kOpenDoor,    // 3-sided frame around a hole in a wall
   kGate,        // free-standing door-shaped gate: two posts and a top bar (boxes)
@@ -95,7 +95,7 @@ struct FrameObject {
 
   bool is_door() const { return kind == FrameKind::kOpenDoor || kind == FrameKind::kGate; }
   bool passable() const { return is_door(); }
-  // Corners of the frame bars' CENTRE LINE (what the core reports, SPEC §3.6), in the order
+  // Corners of the frame bars' CENTRE LINE (what the core reports, docs/DESIGN.md "Snake-gate"), in the order
   // TL, TR, BR, BL as seen by a viewer at `viewer` (left and right swap behind the frame).
   // Posts at lateral +-(width + bar) / 2, top bar at height + bar / 2; the bottom is the end of
   // the posts (the opening's bottom edge) for 3-sided frames, the bottom bar's centre otherwise.

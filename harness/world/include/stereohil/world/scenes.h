@@ -9,12 +9,12 @@
 #include <string_view>
 #include <vector>
 
+#include "stereohil/board_spec.h"
 #include "stereohil/world/render.h"
 #include "stereohil/world/scene.h"
 
 namespace stereohil::world {
 
-inline constexpr double kFrameRateHz = 26.0;
 inline constexpr double kFlightAltitudeM = 1.0;  // camera height of every path and scenario
 
 struct SceneInfo {
@@ -41,9 +41,9 @@ class SyntheticSequence {
   const std::string& name() const { return name_; }
   std::uint32_t seed() const { return seed_; }
   std::size_t size() const { return path_.size(); }
-  double rate_hz() const { return kFrameRateHz; }
-  double time_s(std::size_t i) const { return static_cast<double>(i) / kFrameRateHz; }
-  StereoFrame frame(std::size_t i);  // throws std::out_of_range
+  double rate_hz() const { return board::kCameraRateHz; }
+  double time_s(std::size_t i) const { return static_cast<double>(i) / board::kCameraRateHz; }
+  RenderedPair frame(std::size_t i);  // throws std::out_of_range
   const Scene& scene() const { return *scene_; }
   const std::vector<Pose>& path() const { return path_; }
 

@@ -12,14 +12,15 @@
 #include <cstdint>
 #include <optional>
 
+#include "stereohil/board_spec.h"
 #include "stereohil/world/math.h"
 #include "stereohil/world/scene.h"
 
 namespace stereohil::world {
 
 struct VehicleParams {
-  double speed_mps = 0.7;               // forward trim speed (SPEC §3.2)
-  double frame_period_s = 1.0 / 26.0;   // one step() = one frame
+  double speed_mps = 0.7;               // forward trim speed (docs/DESIGN.md "Honest simulation")
+  double frame_period_s = board::kFramePeriodS;  // one step() = one frame
   double yaw_time_constant_s = 0.25;
   double max_yaw_rate_rps = 1.8;
   double radius_m = 0.14;               // half the 28 cm wing span: collision sphere

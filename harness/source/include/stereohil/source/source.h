@@ -1,5 +1,6 @@
-// Where frame pairs come from. A source is fully loaded and validated before a run starts, so a
-// broken source never leaves a half-written run behind.
+// Where frame pairs come from: the first step of the data path (docs/DESIGN.md "Data path").
+// A source is validated completely before a run starts, so a broken source never leaves a
+// half-written run behind.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -9,22 +10,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "stereohil/frame/stereo_frame.h"
 #include "stereohil/protocol/messages.h"
 
-namespace stereohil::session {
+namespace stereohil::source {
 
+// A source that cannot be opened: one line naming the file/field (or the spec) at fault.
 struct SourceError : std::runtime_error {
   using std::runtime_error::runtime_error;
-};
-
-struct SourceFrame {
-  std::vector<std::uint8_t> left, right;  // 128 x 96 gray, row-major
-  std::int64_t t_ns = 0;                  // source timestamp
-  nlohmann::json truth;                   // null when the source has none; {"doors": [...], ...}
-  std::vector<std::uint16_t> truth_disparity;  // KITTI uint16 (d = value / 256), empty = none
-  // Closed loop: the vehicle was put back at a start pose; the board's state (state machine,
-  // droplet) belongs to the previous attempt and should be reset before this frame.
-  bool reset_board = false;
 };
 
 // A simulated vehicle's pose at one frame (closed-loop sources).
@@ -44,14 +37,21 @@ class FrameSource {
   virtual std::string content_hash() const = 0;
   virtual double native_rate_hz() const = 0;
   virtual std::size_t size() const = 0;          // frames in one pass; 0 = until finished()
-  // Frame i of the run. Stored sources loop (the session asks for i % size()); a closed-loop
-  // source renders its next frame here, from the state the last result left.
-  virtual const SourceFrame& frame(std::size_t i) = 0;
+  // Frame i of the run. Stored sources loop (frame i is frame i % size() of the pass); a
+  // closed-loop source renders its next frame here, from the state the last result left. The
+  // reference stays valid until frame i's outcome has been reported with on_result().
+  virtual const frame::StereoFrame& frame(std::size_t i) = 0;
 
   // Closed loop: frame i + 1 depends on the board's answer to frame i, so the session runs in
   // lockstep and stops when the source says the mission is over.
   virtual bool closed_loop() const { return false; }
   virtual bool finished() const { return false; }
+  // After frame(i): the vehicle was put back at a start pose for frame i, so the board's state
+  // (state machine, droplet) belongs to the previous attempt and should be reset before it.
+  virtual bool reset_board_before(std::size_t i) const {
+    (void)i;
+    return false;
+  }
   // Every frame's outcome, in frame order: the result, or nullptr when none came back.
   virtual void on_result(std::size_t i, const proto::Result* result) {
     (void)i;
@@ -68,4 +68,4 @@ class FrameSource {
 // SourceError with a one-line reason naming the file/field.
 std::unique_ptr<FrameSource> open_source(const std::string& spec);
 
-}  // namespace stereohil::session
+}  // namespace stereohil::source

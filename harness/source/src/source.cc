@@ -1,21 +1,19 @@
-#include "stereohil/session/source.h"
+#include "stereohil/source/source.h"
 
-#include <cmath>
 #include <limits>
 
+#include "stereohil/frame/door_score.h"
 #include "stereohil/recording/recording.h"
-#include "stereohil/session/accuracy.h"
 #include "stereohil/world/closed_loop.h"
 #include "stereohil/world/json.h"
 #include "stereohil/world/scenes.h"
 
-namespace stereohil::session {
+namespace stereohil::source {
 namespace {
 
-nlohmann::json doors_json(const std::vector<TruthDoor>& doors) {
-  nlohmann::json list = nlohmann::json::array();
-  for (const auto& d : doors) list.push_back({{"corners", d.corners}, {"in_view", d.must_detect}});
-  return list;
+const std::vector<frame::DoorTruth>& doors_of(const frame::StereoFrame& f) {
+  static const std::vector<frame::DoorTruth> kNone;
+  return f.truth ? f.truth->doors : kNone;
 }
 
 class RecordingSource final : public FrameSource {
@@ -23,7 +21,7 @@ class RecordingSource final : public FrameSource {
   RecordingSource(std::string spec, const std::string& dir) : spec_(std::move(spec)) {
     auto rec = recording::Recording::open(dir);
     const auto& m = rec.manifest();
-    if (m.width != 128 || m.height != 96) {
+    if (m.width != board::kWidth || m.height != board::kHeight) {
       // The board's stereo mode takes exactly this size; resampling would hide a wrong recording.
       throw SourceError((m.dir / "manifest.json").string() + ": " + std::to_string(m.width) + "x" +
                         std::to_string(m.height) + " frames, the board takes 128x96");
@@ -32,39 +30,17 @@ class RecordingSource final : public FrameSource {
     rate_ = rec.manifest().rate_hz;
     frames_.reserve(rec.size());
     for (std::size_t i = 0; i < rec.size(); ++i) {
-      recording::StereoFrame f = rec.load(i);
-      SourceFrame s;
-      s.left = std::move(f.left);
-      s.right = std::move(f.right);
-      s.t_ns = f.t_ns;
-      std::vector<TruthDoor> doors;
-      if (f.truth) {
-        has_door_truth_ = true;
-        for (const auto& d : f.truth->doors) {
-          TruthDoor t;
-          t.must_detect = d.in_view;
-          double mean_x = 0;
-          for (std::size_t c = 0; c < 4; ++c) {
-            t.corners[c] = {d.corners[c][0], d.corners[c][1]};
-            mean_x += d.corners[c][0] / 4.0;
-          }
-          t.bearing_rad = bearing_of(mean_x);
-          doors.push_back(t);
-        }
-        s.truth = {{"doors", doors_json(doors)}};
-        s.truth_disparity = rec.load_truth_disparity(i);
-      }
-      truth_.push_back(std::move(doors));
-      frames_.push_back(std::move(s));
+      frames_.push_back(rec.load(i));
+      if (frames_.back().truth) has_door_truth_ = true;
     }
   }
   std::string spec() const override { return spec_; }
   std::string content_hash() const override { return hash_; }
   double native_rate_hz() const override { return rate_; }
   std::size_t size() const override { return frames_.size(); }
-  const SourceFrame& frame(std::size_t i) override { return frames_.at(i % frames_.size()); }
+  const frame::StereoFrame& frame(std::size_t i) override { return frames_.at(i % frames_.size()); }
   void on_result(std::size_t i, const proto::Result* result) override {
-    if (has_door_truth_) accuracy_.add(truth_[i % truth_.size()], result);
+    if (has_door_truth_) accuracy_.add(doors_of(frames_[i % frames_.size()]), result);
   }
   nlohmann::json evaluation() const override {
     if (!has_door_truth_) return nullptr;
@@ -76,49 +52,9 @@ class RecordingSource final : public FrameSource {
   std::string hash_;
   double rate_ = 0;
   bool has_door_truth_ = false;
-  std::vector<SourceFrame> frames_;
-  std::vector<std::vector<TruthDoor>> truth_;
-  DoorAccuracy accuracy_;
+  std::vector<frame::StereoFrame> frames_;
+  frame::DoorAccuracy accuracy_;
 };
-
-// Truth doors the core should find: open doors and gates, in view and mostly unoccluded.
-std::vector<TruthDoor> true_doors(const world::Truth& truth) {
-  std::vector<TruthDoor> doors;
-  for (const auto& f : truth.frames) {
-    if (f.kind != world::FrameKind::kOpenDoor && f.kind != world::FrameKind::kGate) continue;
-    if (!f.in_front || f.visible < 0.3) continue;
-    TruthDoor t;
-    t.corners = f.corners;
-    t.bearing_rad = f.bearing_rad;
-    t.must_detect = f.in_view && f.visible >= 0.5;
-    doors.push_back(t);
-  }
-  return doors;
-}
-
-nlohmann::json world_truth_json(const world::Truth& truth, const std::vector<TruthDoor>& doors) {
-  nlohmann::json objects = nlohmann::json::array();
-  for (const auto& f : truth.frames) {
-    if (!f.in_front) continue;
-    objects.push_back({{"name", f.name},
-                       {"kind", world::to_string(f.kind)},
-                       {"corners", f.corners},
-                       {"in_view", f.in_view},
-                       {"visible", f.visible},
-                       {"distance_m", f.distance_m}});
-  }
-  const double obstacle = truth.obstacle_distance_m;
-  return {{"doors", doors_json(doors)},
-          {"objects", objects},
-          {"pose", {{"x", truth.pose.position.x}, {"y", truth.pose.position.y}, {"z", truth.pose.position.z},
-                    {"yaw", truth.pose.yaw}}},
-          {"obstacle_distance_m", std::isfinite(obstacle) ? nlohmann::json(obstacle) : nlohmann::json(nullptr)}};
-}
-
-void copy_images(const world::StereoFrame& in, SourceFrame& out) {
-  out.left = in.left;
-  out.right = in.right;
-}
 
 class SyntheticSource final : public FrameSource {
  public:
@@ -128,14 +64,7 @@ class SyntheticSource final : public FrameSource {
     world::SyntheticSequence sequence(w.name, w.seed);
     rate_ = sequence.rate_hz();
     for (std::size_t k = 0; k < sequence.size(); ++k) {
-      world::StereoFrame f = sequence.frame(k);
-      SourceFrame s;
-      copy_images(f, s);
-      s.t_ns = static_cast<std::int64_t>(std::llround(sequence.time_s(k) * 1e9));
-      doors_.push_back(true_doors(f.truth));
-      s.truth = world_truth_json(f.truth, doors_.back());
-      s.truth_disparity = world::disparity_to_kitti(f.truth.disparity);
-      frames_.push_back(std::move(s));
+      frames_.push_back(world::to_stereo_frame(sequence.frame(k), sequence.time_s(k)));
     }
   }
   std::string spec() const override { return spec_; }
@@ -143,9 +72,9 @@ class SyntheticSource final : public FrameSource {
   std::string content_hash() const override { return "synthetic:" + name_ + ",seed=" + std::to_string(seed_); }
   double native_rate_hz() const override { return rate_; }
   std::size_t size() const override { return frames_.size(); }
-  const SourceFrame& frame(std::size_t i) override { return frames_.at(i % frames_.size()); }
+  const frame::StereoFrame& frame(std::size_t i) override { return frames_.at(i % frames_.size()); }
   void on_result(std::size_t i, const proto::Result* result) override {
-    accuracy_.add(doors_.at(i % doors_.size()), result);
+    accuracy_.add(doors_of(frames_.at(i % frames_.size())), result);
   }
   nlohmann::json evaluation() const override { return {{"door_detection", accuracy_.to_json()}}; }
 
@@ -153,9 +82,8 @@ class SyntheticSource final : public FrameSource {
   std::string spec_, name_;
   std::uint32_t seed_ = 0;
   double rate_ = 0;
-  std::vector<SourceFrame> frames_;
-  std::vector<std::vector<TruthDoor>> doors_;
-  DoorAccuracy accuracy_;
+  std::vector<frame::StereoFrame> frames_;
+  frame::DoorAccuracy accuracy_;
 };
 
 class ClosedLoopSource final : public FrameSource {
@@ -163,28 +91,23 @@ class ClosedLoopSource final : public FrameSource {
   ClosedLoopSource(std::string spec, const world::WorldSpec& w) : spec_(std::move(spec)), world_(w.name, w.seed) {}
   std::string spec() const override { return spec_; }
   std::string content_hash() const override { return "closed-loop:" + world_.scenario() + ",seed=" + std::to_string(world_.seed()); }
-  double native_rate_hz() const override { return world::kFrameRateHz; }
+  double native_rate_hz() const override { return board::kCameraRateHz; }
   std::size_t size() const override { return 0; }
   bool closed_loop() const override { return true; }
   bool finished() const override { return world_.done(); }
-  const SourceFrame& frame(std::size_t i) override {
+  const frame::StereoFrame& frame(std::size_t i) override {
     if (cached_index_ != i) {
       const world::ClosedLoopFrame& f = world_.render();
-      copy_images(f.frame, current_);
-      current_.t_ns = static_cast<std::int64_t>(std::llround(f.t_s * 1e9));
-      current_doors_ = true_doors(f.frame.truth);
-      current_.truth = world_truth_json(f.frame.truth, current_doors_);
-      current_.truth["attempt"] = f.attempt;
-      current_.truth["held"] = f.held;
-      current_.reset_board = f.reset_board;
-      current_.truth_disparity = world::disparity_to_kitti(f.frame.truth.disparity);
+      current_ = world::to_stereo_frame(f.frame, f.t_s);
+      reset_board_ = f.reset_board;
       cached_index_ = i;
     }
     return current_;
   }
+  bool reset_board_before(std::size_t i) const override { return cached_index_ == i && reset_board_; }
   void on_result(std::size_t i, const proto::Result* result) override {
     (void)i;
-    accuracy_.add(current_doors_, result);
+    accuracy_.add(doors_of(current_), result);
     if (result != nullptr) {
       world_.apply(*result);
     } else {
@@ -206,10 +129,10 @@ class ClosedLoopSource final : public FrameSource {
  private:
   std::string spec_;
   world::ClosedLoopWorld world_;
-  SourceFrame current_;
-  std::vector<TruthDoor> current_doors_;
+  frame::StereoFrame current_;
+  bool reset_board_ = false;
   std::size_t cached_index_ = std::numeric_limits<std::size_t>::max();
-  DoorAccuracy accuracy_;
+  frame::DoorAccuracy accuracy_;
 };
 
 }  // namespace
@@ -240,4 +163,4 @@ std::unique_ptr<FrameSource> open_source(const std::string& spec) {
                     "' (expected recording:DIR, synthetic:SCENE[,seed=N] or closed-loop:SCENARIO[,seed=N])");
 }
 
-}  // namespace stereohil::session
+}  // namespace stereohil::source

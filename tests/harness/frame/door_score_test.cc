@@ -1,14 +1,13 @@
+#include "stereohil/frame/door_score.h"
+
 #include <gtest/gtest.h>
 
-#include "stereohil/session/accuracy.h"
-
-namespace stereohil::session {
+namespace stereohil::frame {
 namespace {
 
-TruthDoor door(double x0, double y0, double x1, double y1, bool must = true) {
-  TruthDoor d;
+DoorTruth door(double x0, double y0, double x1, double y1, bool must = true) {
+  DoorTruth d;
   d.corners = {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}};
-  d.bearing_rad = bearing_of((x0 + x1) / 2);
   d.must_detect = must;
   return d;
 }
@@ -18,7 +17,7 @@ proto::Result reported(float cx, float cy) {
   r.door_valid = 1;
   r.door.cx = cx;
   r.door.cy = cy;
-  r.door.bearing_rad = static_cast<float>(bearing_of(cx));
+  r.door.bearing_rad = static_cast<float>(board::bearing_of(cx));
   return r;
 }
 
@@ -57,5 +56,17 @@ TEST(DoorAccuracy, MatchToleratesTheMarginOnly) {
   EXPECT_EQ(a.false_positives(), 1u);
 }
 
+TEST(DoorScore, NamesTheMatchedDoorAndItsErrors) {
+  const std::vector<DoorTruth> doors = {door(0, 0, 10, 10), door(50, 20, 80, 80)};
+  const auto r = reported(66.f, 51.f);
+  const DoorScore s = score_door(doors, &r);
+  EXPECT_TRUE(s.expected);
+  EXPECT_TRUE(s.true_positive);
+  EXPECT_FALSE(s.miss);
+  EXPECT_EQ(s.matched, 1);
+  EXPECT_NEAR(s.centre_error_px, std::hypot(1.0, 1.0), 1e-6);
+  EXPECT_NEAR(s.bearing_error_rad, board::bearing_of(66.0) - board::bearing_of(65.0), 1e-6);
+}
+
 }  // namespace
-}  // namespace stereohil::session
+}  // namespace stereohil::frame

@@ -1,0 +1,72 @@
+// One run, from a spec to its outcome: the function the CLI's `run`, the tests, the benchmarks,
+// `record` and the daemon all call (docs/DESIGN.md "Data path").
+//
+//   RunSpec --validate--> source, board, options --Session--> records --> observers
+//
+// Everything that can be wrong with a spec (flags, files, devices) is found before the first
+// observer hears of the run, so a bad request never leaves a run row behind.
+#pragma once
+#include <cstddef>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "stereohil/board_spec.h"
+#include "stereohil/protocol/messages.h"
+#include "stereohil/session/records.h"
+
+namespace boost::asio {
+class io_context;
+}
+
+namespace stereohil::session {
+class Session;
+}
+
+namespace stereohil::run {
+
+struct RunSpec {
+  std::string board = "stub";      // stub | qemu[:ELF] | serial:PATH[@BAUD] | tcp:HOST:PORT | inproc
+  std::string source;              // recording:DIR | synthetic:SCENE[,seed=N] | closed-loop:SCENARIO[,seed=N]
+  std::string rate = "26";         // HZ | max | lockstep (closed-loop sources always run lockstep)
+  std::size_t frames = 0;          // 0 = one pass (stored), the whole mission (closed loop)
+  std::string config_file;         // algorithm parameters as JSON; empty = the defaults
+  std::optional<proto::AlgorithmParams> params;  // takes precedence over config_file
+  std::string label;
+  double cpi = board::kDefaultCpi;  // judges an emulator's instruction counts against cycles
+};
+
+// Why a spec cannot run, before anything happened. kUsage: a flag value that means nothing;
+// kInput: a file, device or program that is missing or wrong. Both are exit 2 for the CLI.
+struct RunError : std::runtime_error {
+  enum class Kind { kUsage, kInput };
+  RunError(Kind k, const std::string& what) : std::runtime_error(what), kind(k) {}
+  Kind kind;
+};
+
+// Lets someone else end a run early (Ctrl-C, a daemon's cancel). Thread-safe.
+class RunControl {
+ public:
+  // SIGINT / SIGTERM end the run as aborted (what a terminal user expects).
+  bool handle_signals = false;
+  // Ends the run as aborted at the next opportunity; before it started, it never starts.
+  void abort(const std::string& reason);
+
+ private:
+  friend class Runner;
+  void attach(boost::asio::io_context* io, session::Session* session);
+  std::mutex mutex_;
+  boost::asio::io_context* io_ = nullptr;
+  session::Session* session_ = nullptr;
+  std::optional<std::string> pending_;
+};
+
+// Validates the spec (RunError), opens the board, runs the session to its end and returns its
+// outcome; every observer sees on_start, the records, and on_end, in that order.
+session::RunOutcome run(const RunSpec& spec, const std::vector<session::RunObserver*>& observers,
+                        RunControl* control = nullptr);
+
+}  // namespace stereohil::run

@@ -1,0 +1,142 @@
+#include "stereohil/run/run.h"
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <charconv>
+#include <csignal>
+
+#include "stereohil/protocol_json/protocol_json.h"
+#include "stereohil/session/session.h"
+#include "stereohil/source/source.h"
+#include "stereohil/transport/board.h"
+#include "stereohil/transport/transports.h"
+
+namespace stereohil::run {
+namespace {
+
+void parse_rate(const std::string& rate, session::SessionOptions& options) {
+  if (rate == "max") {
+    options.rate_mode = session::RateMode::kMax;
+    return;
+  }
+  if (rate == "lockstep") {
+    options.rate_mode = session::RateMode::kLockstep;
+    return;
+  }
+  double hz = 0;
+  const auto* end = rate.data() + rate.size();
+  const auto [ptr, ec] = std::from_chars(rate.data(), end, hz);
+  if (ec != std::errc() || ptr != end || !(hz > 0.0) || hz > 10000.0) {
+    throw RunError(RunError::Kind::kUsage,
+                   "--rate " + rate + ": expected a frequency in Hz (0 < HZ <= 10000), max or lockstep");
+  }
+  options.rate_mode = session::RateMode::kFixed;
+  options.rate_hz = hz;
+}
+
+}  // namespace
+
+void RunControl::abort(const std::string& reason) {
+  std::lock_guard lk(mutex_);
+  if (session_ == nullptr) {
+    pending_ = reason;
+    return;
+  }
+  boost::asio::post(*io_, [s = session_, reason] { s->abort(reason); });
+}
+
+void RunControl::attach(boost::asio::io_context* io, session::Session* session) {
+  std::lock_guard lk(mutex_);
+  io_ = io;
+  session_ = session;
+  if (session != nullptr && pending_) boost::asio::post(*io, [session, r = *pending_] { session->abort(r); });
+}
+
+// Friend of RunControl: binds it to the session for the run's lifetime.
+class Runner {
+ public:
+  static void attach(RunControl* c, boost::asio::io_context* io, session::Session* s) {
+    if (c != nullptr) c->attach(io, s);
+  }
+};
+
+session::RunOutcome run(const RunSpec& spec, const std::vector<session::RunObserver*>& observers,
+                        RunControl* control) {
+  transport::BoardSpec board_spec;
+  try {
+    board_spec = transport::parse_board_spec(spec.board);
+  } catch (const transport::BoardSpecError& e) {
+    throw RunError(RunError::Kind::kUsage, e.what());
+  }
+  session::SessionOptions options;
+  parse_rate(spec.rate, options);
+  options.frames = spec.frames;
+  options.instructions_cpi = spec.cpi;
+  if (spec.params) {
+    options.params = *spec.params;
+  } else if (!spec.config_file.empty()) {
+    try {
+      options.params = protocol_json::load_params_file(spec.config_file);
+    } catch (const protocol_json::ConfigError& e) {
+      throw RunError(RunError::Kind::kInput, e.what());
+    }
+  }
+  std::unique_ptr<source::FrameSource> source;
+  try {
+    source = source::open_source(spec.source);
+  } catch (const source::SourceError& e) {
+    throw RunError(RunError::Kind::kInput, e.what());
+  }
+  if (source->size() == 0 && !source->closed_loop()) {
+    throw RunError(RunError::Kind::kInput, "--source " + spec.source + ": no frames");
+  }
+
+  boost::asio::io_context io;
+  std::unique_ptr<transport::Board> board;
+  try {
+    board = transport::open_board(io, board_spec);
+  } catch (const transport::TransportError& e) {
+    throw RunError(RunError::Kind::kInput, e.what());
+  }
+  options.result_timeout = std::max(options.result_timeout, board->min_result_timeout());
+
+  session::ObserverList fanout(observers);
+  session::Session session(io, board->stream(), *source, fanout, options);
+  session::RunInfo info;
+  info.label = spec.label;
+  info.board_kind = board->kind();
+  info.board_description = board->description();
+  info.transport_settings = board->stream().settings();
+  info.source = source->spec();
+  info.source_hash = source->content_hash();
+  info.closed_loop = source->closed_loop();
+  info.frames_planned = session.frames_planned();
+  info.params = options.params;
+  info.rate = spec.rate;
+  info.deadline_ms = session.deadline_ms();
+  info.link_budget = session.link_budget();
+  fanout.on_start(info);
+
+  std::optional<boost::asio::signal_set> signals;
+  if (control != nullptr && control->handle_signals) {
+    signals.emplace(io, SIGINT, SIGTERM);
+    signals->async_wait([&](const boost::system::error_code& ec, int signo) {
+      if (!ec) session.abort(signo == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)");
+    });
+  }
+  session.on_end = [&] {
+    if (signals) signals->cancel();
+  };
+  Runner::attach(control, &io, &session);
+  session::RunOutcome outcome = session.run();
+  Runner::attach(control, nullptr, nullptr);
+
+  for (const auto& note : board->stop()) {
+    fanout.on_event({0, note.kind, note.warning ? session::EventLevel::kWarning : session::EventLevel::kInfo, note.text});
+  }
+  fanout.on_end(outcome);
+  return outcome;
+}
+
+}  // namespace stereohil::run

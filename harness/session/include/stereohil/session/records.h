@@ -1,0 +1,154 @@
+// What a run produces, as typed records: the session emits them to observers as they happen
+// (RunObserver), and hands over the whole outcome at the end. Storage, progress lines, live
+// streams and reports are observers; none of them is known to the session.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "stereohil/frame/stereo_frame.h"
+#include "stereohil/protocol/messages.h"
+#include "stereohil/source/source.h"
+#include "stereohil/stats/percentiles.h"
+
+namespace stereohil::session {
+
+using stats::Percentiles;
+
+enum class RunStatus { kRunning, kCompleted, kAborted, kFailed };
+// "running" | "completed" | "aborted" | "failed": the runs table's vocabulary.
+const char* to_string(RunStatus status);
+
+enum class EventLevel { kDebug, kInfo, kWarning, kError };
+// "debug" | "info" | "warning" | "error": the events table's vocabulary.
+const char* to_string(EventLevel level);
+EventLevel event_level_from(proto::LogLevel level);
+
+struct Event {
+  std::int64_t t_ns = 0;  // host steady clock; 0 when the time is not known (after the run)
+  std::string kind;       // "link", "protocol", "board-log", "board-error", "frame-lost", ...
+  EventLevel level = EventLevel::kInfo;
+  std::string text;
+};
+
+// The link-budget check made before streaming (docs/DESIGN.md "Budgets": link).
+struct LinkBudget {
+  std::size_t wire_bytes_per_pair = 0;   // a FRAME_PAIR frame as sent (header, CRC, COBS)
+  std::optional<double> link_bytes_per_second;
+  std::optional<double> max_pairs_per_second;
+  double requested_hz = 0;               // 0 for max / lockstep
+  double effective_hz = 0;               // what the run will use (0 for max / lockstep)
+  bool limited = false;                  // the link cannot carry the requested rate
+  std::string message;                   // one plain sentence for the user
+};
+
+// One frame pair's life: host timestamps (steady clock, ns) and the board's answer.
+struct FrameRecord {
+  std::size_t index = 0;           // position in the run (the protocol's frame_seq)
+  std::size_t source_index = 0;    // position in the source's pass
+  std::int64_t scheduled_ns = 0;   // 0 when unpaced
+  std::int64_t send_start_ns = 0;
+  std::int64_t send_end_ns = 0;    // 0 when the write never completed
+  std::optional<std::int64_t> result_ns;  // nullopt: lost
+  const proto::Result* result = nullptr;  // nullptr: lost; valid during the callback only
+  const frame::StereoFrame* pair = nullptr;  // the pair as the source gave it; callback only
+  bool deadline_missed = false;    // no result within one frame period of send start
+  std::string lost_cause;          // why, when lost
+
+  std::optional<double> latency_ms() const {
+    if (!result_ns) return std::nullopt;
+    return static_cast<double>(*result_ns - send_start_ns) / 1e6;
+  }
+};
+
+// The whole run, once it is over.
+struct RunOutcome {
+  RunStatus status = RunStatus::kFailed;
+  std::string reason;                     // why, when not completed
+  std::optional<proto::BoardInfo> board;  // identity as reported in the handshake
+  LinkBudget link_budget;
+  std::size_t frames_sent = 0;
+  std::size_t results_received = 0;
+  std::size_t frames_lost = 0;
+  std::size_t deadline_misses = 0;
+  std::size_t doors_detected = 0;
+  std::size_t errors_from_board = 0;
+  double deadline_ms = 0;
+  Percentiles latency_ms;                 // host domain: result arrival - send start
+  Percentiles link_ms;                    // host domain: send end - send start
+  Percentiles pacing_error_ms;            // host domain: |actual - scheduled| send start
+  Percentiles board_compute;              // board domain: sum of stage times
+  Percentiles board_total;                // board domain: done - receive
+  Percentiles stage[proto::kStageCount];  // board domain, per stage
+  double budget_per_frame = 0;            // in the board's clock unit
+  std::size_t budget_overruns = 0;        // frames whose compute exceeded the budget
+  std::optional<std::uint32_t> stack_high_water_bytes;
+  proto::LinkStats host_link;
+  std::optional<proto::LinkStats> board_link;
+  double elapsed_s = 0;
+  double achieved_hz = 0;
+  std::size_t board_resets = 0;           // closed loop: RESET + CONFIGURE between attempts
+  nlohmann::json evaluation;              // the source's verdict (accuracy, mission), or null
+  std::vector<source::TrajectorySample> trajectory;  // closed-loop sources
+
+  // "ns" | "instructions" | "cycles"; empty before the handshake.
+  std::string board_time_unit() const;
+};
+
+const char* clock_unit_name(proto::ClockUnit unit);
+
+// The per-frame compute budget (docs/DESIGN.md "Budgets") in the board's clock unit.
+double compute_budget(proto::ClockUnit unit, double instructions_cpi);
+
+// What is known of a run before its first byte goes out: everything a store needs for the run
+// row, and what a progress line or a live view shows as its header.
+struct RunInfo {
+  std::string label;
+  std::string board_kind;          // "stub" | "serial" | "tcp" | "qemu" | "usb" | "inproc"
+  std::string board_description;   // "stub (pid 123) on /dev/pts/4"
+  nlohmann::json transport_settings;
+  std::string source;              // the source spec
+  std::string source_hash;
+  bool closed_loop = false;
+  std::size_t frames_planned = 0;  // 0 = until the source says it is finished
+  proto::AlgorithmParams params;
+  std::string rate;                // as requested: "26", "max", "lockstep"
+  double deadline_ms = 0;          // the deadline frames are judged against (link-limited rate)
+  LinkBudget link_budget;
+};
+
+// Receives a run's records as they happen, all on the run's I/O thread. The defaults ignore
+// everything, so an observer overrides only what it needs.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void on_start(const RunInfo& info) { (void)info; }
+  // The board's identity, its clock unit and the compute budget per frame in that unit.
+  virtual void on_board(const proto::BoardInfo& info, double budget_per_frame) {
+    (void)info;
+    (void)budget_per_frame;
+  }
+  virtual void on_frame(const FrameRecord& record) { (void)record; }
+  virtual void on_event(const Event& event) { (void)event; }
+  virtual void on_end(const RunOutcome& outcome) { (void)outcome; }
+};
+
+// Forwards every record to each of a list of observers, in order.
+class ObserverList final : public RunObserver {
+ public:
+  explicit ObserverList(std::vector<RunObserver*> observers) : observers_(std::move(observers)) {}
+  void on_start(const RunInfo& info) override;
+  void on_board(const proto::BoardInfo& info, double budget_per_frame) override;
+  void on_frame(const FrameRecord& record) override;
+  void on_event(const Event& event) override;
+  void on_end(const RunOutcome& outcome) override;
+
+ private:
+  std::vector<RunObserver*> observers_;
+};
+
+}  // namespace stereohil::session

@@ -1,0 +1,4 @@
+add_executable(protocol_json_tests params_test.cc messages_test.cc)
+target_compile_features(protocol_json_tests PRIVATE cxx_std_20)
+target_link_libraries(protocol_json_tests PRIVATE stereohil_protocol_json GTest::gtest_main)
+gtest_discover_tests(protocol_json_tests DISCOVERY_TIMEOUT 60)
