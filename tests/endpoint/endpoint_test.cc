@@ -1,6 +1,8 @@
 // The board side of the protocol, in-process: what a board answers to every kind of input.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <limits>
 #include <memory>
 #include <random>
 #include <vector>
@@ -123,15 +125,18 @@ TEST(Endpoint, AnnouncesItselfAndAnswersHello) {
   EXPECT_EQ(infos[1].max_payload, proto::kMaxPayload);
 }
 
-TEST(Endpoint, SchemaMismatchIsAnErrorPlusItsOwnIdentity) {
+TEST(Endpoint, SchemaMismatchIsOneErrorNamingBothHashes) {
   Host host;
   proto::Hello hello;
-  hello.schema_hash = proto::kSchemaHash ^ 0x8000u;
+  hello.schema_hash = 0x12345678u;
   host.send(hello);
+  ASSERT_EQ(host.frames.size(), 1u) << "the ERROR is the only answer: no BOARD_INFO";
   const auto errors = host.all<proto::Error>(proto::MsgType::kError);
   ASSERT_EQ(errors.size(), 1u);
   EXPECT_EQ(errors[0].code, proto::ErrorCode::kSchemaMismatch);
-  EXPECT_EQ(host.all<proto::BoardInfo>(proto::MsgType::kBoardInfo).size(), 1u);
+  char board[16];
+  std::snprintf(board, sizeof board, "0x%08X", proto::kSchemaHash);
+  EXPECT_EQ(std::string(errors[0].text, errors[0].length), std::string("host 0x12345678 board ") + board);
 }
 
 TEST(Endpoint, FrameBeforeConfigureIsRefused) {
@@ -145,38 +150,72 @@ TEST(Endpoint, FrameBeforeConfigureIsRefused) {
   EXPECT_TRUE(host.all<proto::Result>(proto::MsgType::kResult).empty());
 }
 
-TEST(Endpoint, BadParametersAreRejectedWithAReason) {
+TEST(Endpoint, BadParametersGetOneErrorNamingTheField) {
   Host host;
-  proto::Configure c;
-  c.params.disparity_range = 0;
-  host.send(c);
-  const auto acks = host.all<proto::Ack>(proto::MsgType::kAck);
-  ASSERT_EQ(acks.size(), 1u);
-  EXPECT_EQ(acks[0].status, proto::AckStatus::kRejected);
-  ASSERT_EQ(host.all<proto::Error>(proto::MsgType::kError).size(), 1u);
-  EXPECT_EQ(host.all<proto::Error>(proto::MsgType::kError)[0].code, proto::ErrorCode::kBadParams);
-  EXPECT_FALSE(host.board().configured());
+  proto::Hello hello;
+  hello.schema_hash = proto::kSchemaHash;
+  host.send(hello);
+  host.frames.clear();
+  // One field per case, plus a pair that is only wrong together (gray_min > gray_max): the name
+  // is the first field, in wire order, at which the values sent stop passing the range check.
+  const struct {
+    void (*set)(proto::AlgorithmParams&);
+    const char* field;
+  } cases[] = {
+      {[](proto::AlgorithmParams& p) { p.disparity_range = 0; }, "disparity_range"},
+      {[](proto::AlgorithmParams& p) { p.n_max_gates = 26; }, "n_max_gates"},
+      {[](proto::AlgorithmParams& p) { p.speed_mps = std::numeric_limits<float>::quiet_NaN(); }, "speed_mps"},
+      {[](proto::AlgorithmParams& p) { p.frame_period_s = 0.0f; }, "frame_period_s"},
+      {[](proto::AlgorithmParams& p) { p.gray_min = 100; p.gray_max = 50; }, "gray_max"},
+  };
+  for (const auto& c : cases) {
+    proto::Configure configure;
+    c.set(configure.params);
+    host.send(configure);
+    ASSERT_EQ(host.frames.size(), 1u) << c.field << ": one answer, no ACK next to the ERROR";
+    const auto errors = host.all<proto::Error>(proto::MsgType::kError);
+    ASSERT_EQ(errors.size(), 1u);
+    EXPECT_EQ(errors[0].code, proto::ErrorCode::kBadParams);
+    EXPECT_EQ(errors[0].ref_type, static_cast<std::uint8_t>(proto::MsgType::kConfigure));
+    EXPECT_EQ(std::string(errors[0].text, errors[0].length), std::string(c.field) + " out of range");
+    EXPECT_FALSE(host.board().configured());
+    host.frames.clear();
+  }
 }
 
-TEST(Endpoint, CreditsAreEnforced) {
+TEST(Endpoint, RejectedConfigureKeepsTheConfigurationInForce) {
+  Host host;
+  host.handshake_and_configure();
+  proto::Configure bad;
+  bad.params.min_side_px = 1;
+  host.send(bad);
+  EXPECT_TRUE(host.board().configured());
+  const auto px = textured_pair(5, 5);
+  host.send(Host::pair_of(px, 3));
+  ASSERT_EQ(host.all<proto::Result>(proto::MsgType::kResult).size(), 1u);
+}
+
+TEST(Endpoint, CreditsAreEnforcedAndAnswersKeepArrivalOrder) {
   Host host;
   host.handshake_and_configure();
   const auto px = textured_pair(2, 5);
   // Three frames arrive before the board gets to compute: it has two buffers.
   host.send(Host::pair_of(px, 0), false);
   host.send(Host::pair_of(px, 1), false);
-  host.send(Host::pair_of(px, 2), false);
   EXPECT_EQ(host.board().frames_queued(), 2u);
-  while (host.board().poll()) {
-  }
+  host.send(Host::pair_of(px, 2), false);
+  // The third is refused, but its ERROR may not overtake the two RESULTs before it.
+  ASSERT_EQ(host.frames.size(), 3u);
+  EXPECT_EQ(host.frames[0].type, proto::MsgType::kResult);
+  EXPECT_EQ(host.frames[1].type, proto::MsgType::kResult);
+  EXPECT_EQ(host.frames[2].type, proto::MsgType::kError);
   const auto results = host.all<proto::Result>(proto::MsgType::kResult);
-  ASSERT_EQ(results.size(), 2u);
   EXPECT_EQ(results[0].frame_seq, 0u);  // in arrival order
   EXPECT_EQ(results[1].frame_seq, 1u);
   const auto errors = host.all<proto::Error>(proto::MsgType::kError);
-  ASSERT_EQ(errors.size(), 1u);
   EXPECT_EQ(errors[0].code, proto::ErrorCode::kNoCredit);
   EXPECT_EQ(host.board().link_stats().frames_dropped, 1u);
+  EXPECT_EQ(host.board().frames_queued(), 0u);
 }
 
 TEST(Endpoint, InterleavedAndPlanarGiveTheSameResult) {

@@ -60,6 +60,10 @@ struct EndpointMemory {
 };
 
 // The endpoint over borrowed memory: what the board firmware instantiates (as a global).
+//
+// It implements the board side of protocol/PROTOCOL.md, sections 7 to 9: the session states
+// (awaiting HELLO -> session -> configured, and the sticky schema mismatch), credits, the order
+// in which messages are checked and the order in which answers leave.
 class PlacedBoardEndpoint {
  public:
   PlacedBoardEndpoint(const BoardIdentity& identity, ByteSink sink, const EndpointMemory& memory);
@@ -68,7 +72,8 @@ class PlacedBoardEndpoint {
   PlacedBoardEndpoint& operator=(const PlacedBoardEndpoint&) = delete;
 
   // Bytes from the host, any chunking. Frame pairs are only queued here; poll() runs them, so a
-  // board can keep receiving while it computes.
+  // board can keep receiving while it computes. (An ERROR for a FRAME_PAIR must not overtake the
+  // RESULTs of pairs queued before it, so such an ERROR runs the queue first.)
   void feed(const std::uint8_t* data, std::size_t size);
 
   // Processes at most one queued frame pair and sends its RESULT. Returns true if it did work.
@@ -83,15 +88,26 @@ class PlacedBoardEndpoint {
   std::uint32_t results_sent() const { return results_sent_; }
 
  private:
+  // PROTOCOL.md section 7: where the handshake stands. Only HELLO moves between these.
+  enum class LinkState : std::uint8_t { kAwaitingHello, kSession, kSchemaMismatch };
+  // The decoder's rejection counters, to see which one a delimiter moved.
+  struct Rejections {
+    std::uint32_t cobs, short_frame, oversize, crc, version, type, length;
+  };
+
+  Rejections rejections() const;
+  void answer_rejected(const Rejections& before);
   void on_frame(const proto::Frame& frame);
   void on_hello(const proto::Frame& frame);
   void on_configure(const proto::Frame& frame);
   void on_frame_pair(const proto::Frame& frame);
   void on_ping(const proto::Frame& frame);
   void on_reset(const proto::Frame& frame);
-  std::uint32_t damaged_frames() const;
+  template <typename M>
+  bool decode_or_refuse(const proto::Frame& frame, M* message, const char* text);
+  void drop_queued_frames();
   void send_board_info();
-  void send_link_stats();
+  void send_schema_mismatch(const proto::Header& ref, std::uint32_t host_hash);
   void send_error(proto::ErrorCode code, const proto::Header* ref, const char* text);
 
   template <typename M>
@@ -101,6 +117,9 @@ class PlacedBoardEndpoint {
   ByteSink sink_;
   FrameSlot* slots_;
   core::Pipeline& pipeline_;
+  // The decoder's buffer: after a frame that passed its CRC but was rejected for its version,
+  // type or length, the frame's header is still at its start.
+  const std::uint8_t* rx_buffer_;
   // Largest board -> host message is a RESULT (well under 2 KiB); frames are never sent back.
   std::uint8_t tx_buffer_[2048];
   proto::StreamDecoder decoder_;
@@ -110,7 +129,8 @@ class PlacedBoardEndpoint {
   std::size_t queued_ = 0;
   std::uint32_t tx_seq_ = 0;
   std::uint32_t results_sent_ = 0;
-  bool hello_seen_ = false;
+  std::uint32_t mismatched_hash_ = 0;  // the host's hash, while state_ is kSchemaMismatch
+  LinkState state_ = LinkState::kAwaitingHello;
   bool configured_ = false;
 };
 
