@@ -37,7 +37,7 @@ enum class MsgType : std::uint8_t {
   kError = 0x0A,       // board -> host: NACK of a message, or a fault
   kLinkStatsRequest = 0x0B,  // host -> board
   kLinkStats = 0x0C,   // board -> host: decoder counters of the board side
-  kReset = 0x0D,       // host -> board: drop state, back to "awaiting HELLO"
+  kReset = 0x0D,       // host -> board: drop frames and configuration; the handshake stays
 };
 
 constexpr bool is_known_type(std::uint8_t t) { return t >= 0x01 && t <= 0x0D; }
