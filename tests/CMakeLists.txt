@@ -5,6 +5,8 @@ add_subdirectory(core)
 add_subdirectory(endpoint)
 if(STEREOHIL_HOST)
   add_subdirectory(harness)
+  # Every board endpoint against protocol/PROTOCOL.md (needs the stub and the transports).
+  add_subdirectory(conformance)
 endif()
 # The firmware images and the emulated board (skips itself without the cross toolchain/QEMU).
 add_subdirectory(board)

@@ -1,0 +1,218 @@
+// The boards the conformance suite can drive. Add a backend (USB, a real serial port) by
+// implementing Backend (link.h) and listing it in backends() at the end of this file.
+#include <boost/asio/io_context.hpp>
+#include <deque>
+#include <optional>
+
+#include "link.h"
+#include "stereohil/endpoint/board_endpoint.h"
+#include "stereohil/transport/byte_stream.h"
+#include "stereohil/transport/qemu.h"
+#include "stereohil/transport/transports.h"
+
+namespace stereohil::conformance {
+namespace {
+
+namespace asio = boost::asio;
+using std::chrono::milliseconds;
+
+// ---- the endpoint object in this process -----------------------------------------------------
+// A write is fed whole and the board computes afterwards, as a board does when a burst arrives
+// faster than it computes: this is the backend on which "in flight" is certain.
+class InProcessLink final : public Link {
+ public:
+  InProcessLink() {
+    endpoint::BoardIdentity id;
+    id.firmware_version = "conformance";
+    id.build_id = "in-process";
+    id.clock_unit = proto::ClockUnit::kNanoseconds;
+    id.clock_hz = 1000000000ull;
+    board_ = std::make_unique<endpoint::BoardEndpoint>(id, endpoint::ByteSink{&InProcessLink::sink, this});
+    board_->announce();
+  }
+  void write(const std::uint8_t* data, std::size_t size) override {
+    board_->feed(data, size);
+    while (board_->poll()) {
+    }
+  }
+  std::size_t read(std::uint8_t* out, std::size_t capacity, milliseconds) override {
+    // Nothing computes in the background here: what has not arrived yet never will.
+    std::size_t n = 0;
+    while (n < capacity && !pending_.empty()) {
+      out[n++] = pending_.front();
+      pending_.pop_front();
+    }
+    return n;
+  }
+
+ private:
+  static void sink(void* context, const std::uint8_t* data, std::size_t size) {
+    auto* self = static_cast<InProcessLink*>(context);
+    self->pending_.insert(self->pending_.end(), data, data + size);
+  }
+  std::unique_ptr<endpoint::BoardEndpoint> board_;
+  std::deque<std::uint8_t> pending_;
+};
+
+class InProcessBackend final : public Backend {
+ public:
+  std::string name() const override { return "in_process"; }
+  Link& start() override {
+    link_ = std::make_unique<InProcessLink>();
+    return *link_;
+  }
+  milliseconds answer_timeout() const override { return milliseconds(0); }
+
+ private:
+  std::unique_ptr<InProcessLink> link_;
+};
+
+// ---- any harness ByteStream (PTY, FIFOs, and whatever transport comes next) --------------------
+// One read is always outstanding; read() runs the io_context until bytes came or time is up.
+class StreamLink final : public Link {
+ public:
+  StreamLink(asio::io_context& io, std::unique_ptr<transport::ByteStream> stream, std::string what)
+      : io_(io), stream_(std::move(stream)), what_(std::move(what)) {}
+  ~StreamLink() override {
+    if (stream_) stream_->close();
+    // Let the aborted read's handler run while its buffer still exists.
+    io_.restart();
+    io_.poll();
+  }
+
+  void write(const std::uint8_t* data, std::size_t size) override {
+    arm_read();
+    bool done = false;
+    boost::system::error_code result;
+    stream_->async_write(asio::const_buffer(data, size), [&](const boost::system::error_code& ec, std::size_t) {
+      result = ec;
+      done = true;
+    });
+    while (!done) run_one(milliseconds(60000));
+    if (result) throw LinkError(what_ + ": write: " + result.message());
+  }
+
+  std::size_t read(std::uint8_t* out, std::size_t capacity, milliseconds timeout) override {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    arm_read();
+    while (received_.empty() && !error_) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= deadline) break;
+      run_one(std::chrono::duration_cast<milliseconds>(deadline - now) + milliseconds(1));
+    }
+    std::size_t n = 0;
+    while (n < capacity && !received_.empty()) {
+      out[n++] = received_.front();
+      received_.pop_front();
+    }
+    if (n == 0 && error_) throw LinkError(what_ + ": read: " + error_->message());
+    return n;
+  }
+
+ private:
+  void run_one(milliseconds timeout) {
+    if (io_.stopped()) io_.restart();
+    io_.run_one_for(timeout);
+  }
+  void arm_read() {
+    if (reading_ || error_) return;
+    reading_ = true;
+    stream_->async_read_some(asio::mutable_buffer(buffer_.data(), buffer_.size()),
+                             [this](const boost::system::error_code& ec, std::size_t n) {
+                               reading_ = false;
+                               received_.insert(received_.end(), buffer_.begin(),
+                                                buffer_.begin() + static_cast<std::ptrdiff_t>(n));
+                               if (ec) {
+                                 error_ = ec;
+                                 return;
+                               }
+                               arm_read();
+                             });
+  }
+
+  asio::io_context& io_;
+  std::unique_ptr<transport::ByteStream> stream_;
+  std::string what_;
+  std::vector<std::uint8_t> buffer_ = std::vector<std::uint8_t>(65536);
+  std::deque<std::uint8_t> received_;
+  std::optional<boost::system::error_code> error_;
+  bool reading_ = false;
+};
+
+// ---- stereohil-stub on a PTY (the harness's own StubProcess) ---------------------------------
+class StubBackend final : public Backend {
+ public:
+  std::string name() const override { return "stub_pty"; }
+  Link& start() override {
+    stop();
+    process_ = std::make_unique<transport::StubProcess>(io_, STEREOHIL_STUB_BIN);
+    link_ = std::make_unique<StreamLink>(io_, process_->take_stream(), "stereohil-stub");
+    return *link_;
+  }
+  milliseconds answer_timeout() const override { return milliseconds(5000); }
+  std::vector<std::string> drain_diagnostics() override {
+    return process_ ? process_->drain_stderr() : std::vector<std::string>{};
+  }
+  ~StubBackend() override { stop(); }
+
+ private:
+  void stop() {
+    link_.reset();
+    if (process_) process_->stop();
+    process_.reset();
+  }
+  asio::io_context io_;
+  std::unique_ptr<transport::StubProcess> process_;
+  std::unique_ptr<StreamLink> link_;
+};
+
+#ifdef STEREOHIL_FIRMWARE_EMU_ELF
+// ---- stereohil-fw-emu.elf on QEMU's netduinoplus2 (the harness's own QemuProcess) -------------
+class QemuBackend final : public Backend {
+ public:
+  std::string name() const override { return "qemu"; }
+  Link& start() override {
+    stop();
+    process_ = std::make_unique<transport::QemuProcess>(io_, transport::find_qemu_executable(),
+                                                        STEREOHIL_FIRMWARE_EMU_ELF);
+    link_ = std::make_unique<StreamLink>(io_, process_->take_stream(), "qemu");
+    return *link_;
+  }
+  // Several queued pairs of emulated Cortex-M4 compute, on a machine busy with other builds.
+  milliseconds answer_timeout() const override { return milliseconds(30000); }
+  std::vector<std::string> drain_diagnostics() override {
+    return process_ ? process_->drain_console() : std::vector<std::string>{};
+  }
+  ~QemuBackend() override { stop(); }
+
+ private:
+  void stop() {
+    link_.reset();
+    if (process_) process_->stop();
+    process_.reset();
+  }
+  asio::io_context io_;
+  std::unique_ptr<transport::QemuProcess> process_;
+  std::unique_ptr<StreamLink> link_;
+};
+#endif
+
+template <class B>
+std::unique_ptr<Backend> make() {
+  return std::make_unique<B>();
+}
+
+}  // namespace
+
+const std::vector<BackendEntry>& backends() {
+  static const std::vector<BackendEntry> list = {
+      {"in_process", &make<InProcessBackend>},
+      {"stub_pty", &make<StubBackend>},
+#ifdef STEREOHIL_FIRMWARE_EMU_ELF
+      {"qemu", &make<QemuBackend>},
+#endif
+  };
+  return list;
+}
+
+}  // namespace stereohil::conformance
