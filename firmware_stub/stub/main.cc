@@ -1,10 +1,16 @@
 // stereohil-stub: the firmware core behind the board protocol endpoint, on the host.
-// Speaks over stdin/stdout, a tty/PTY path, or one TCP connection on loopback. It never trusts its
-// input: damaged frames get ERROR replies, and it serves until its peer hangs up.
+// Speaks over stdin/stdout, a tty/PTY path, or TCP on loopback. It never trusts its input:
+// damaged frames get ERROR replies, and it serves until its peer hangs up.
+//
+// TCP serves one connection at a time, each a fresh board (PROTOCOL.md section 7.1: board start).
+// A connection that sends nothing for --idle-timeout seconds, or stops reading what the board
+// sends for as long, is closed, so that one idle or stuck client cannot keep every other harness
+// waiting in the listen queue. Hosts keep an idle session open with PING.
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <termios.h>
@@ -13,6 +19,7 @@
 #include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cstdio>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -31,6 +38,7 @@ namespace {
 struct FdSink {
   int fd = -1;
   bool failed = false;
+  int error = 0;  // errno of the failed write
 };
 
 void write_all(void* context, const std::uint8_t* data, std::size_t size) {
@@ -39,7 +47,9 @@ void write_all(void* context, const std::uint8_t* data, std::size_t size) {
     const ssize_t n = ::write(sink->fd, data, size);
     if (n < 0) {
       if (errno == EINTR) continue;
-      sink->failed = true;  // peer gone: the read side will see it and end the loop
+      // Peer gone, or (TCP, SO_SNDTIMEO) not reading any more: the serve loop ends.
+      sink->failed = true;
+      sink->error = errno;
       return;
     }
     data += n;
@@ -63,8 +73,9 @@ bool make_raw(int fd, std::string& why) {
   return true;
 }
 
-// Serves one connection until EOF or hang-up. Returns false on a read error other than hang-up.
-bool serve(int in_fd, int out_fd, const stereohil::endpoint::BoardIdentity& identity) {
+// Serves one connection until EOF or hang-up, or until it has been idle for idle_ms (< 0: never).
+// Returns false on a read error other than hang-up.
+bool serve(int in_fd, int out_fd, const stereohil::endpoint::BoardIdentity& identity, int idle_ms = -1) {
   FdSink sink{out_fd, false};
   // ~130 kB: too large for the stack of a small thread, and it is what the board holds statically.
   auto endpoint = std::make_unique<stereohil::endpoint::BoardEndpoint>(
@@ -72,6 +83,15 @@ bool serve(int in_fd, int out_fd, const stereohil::endpoint::BoardIdentity& iden
   endpoint->announce();
   std::uint8_t buffer[16384];
   for (;;) {
+    if (idle_ms >= 0) {
+      pollfd pfd{in_fd, POLLIN, 0};
+      const int ready = ::poll(&pfd, 1, idle_ms);
+      if (ready < 0 && errno == EINTR) continue;
+      if (ready == 0) {
+        std::fprintf(stderr, "stereohil-stub: connection sent nothing for %.3g s: closed\n", idle_ms / 1000.0);
+        return true;
+      }
+    }
     const ssize_t n = ::read(in_fd, buffer, sizeof buffer);
     if (n == 0) return true;  // EOF: the harness went away
     if (n < 0) {
@@ -83,7 +103,12 @@ bool serve(int in_fd, int out_fd, const stereohil::endpoint::BoardIdentity& iden
     endpoint->feed(buffer, static_cast<std::size_t>(n));
     while (endpoint->poll()) {
     }
-    if (sink.failed) return true;
+    if (sink.failed) {
+      if (sink.error == EAGAIN || sink.error == EWOULDBLOCK) {
+        std::fprintf(stderr, "stereohil-stub: connection read nothing for %.3g s: closed\n", idle_ms / 1000.0);
+      }
+      return true;
+    }
   }
 }
 
@@ -96,10 +121,17 @@ int main(int argc, char** argv) {
   bool use_stdio = false;
   std::string tty_path;
   int tcp_port = -1;
+  double idle_timeout_s = 30.0;
   auto* stdio_opt = app.add_flag("--stdio", use_stdio, "speak the protocol on stdin/stdout");
   auto* tty_opt = app.add_option("--tty", tty_path, "speak the protocol on this tty or PTY (set to raw)");
   auto* tcp_opt = app.add_option("--tcp", tcp_port, "listen on 127.0.0.1:PORT, serve connections one at a time")
                       ->check(CLI::Range(1, 65535));
+  auto* idle_opt =
+      app.add_option("--idle-timeout", idle_timeout_s,
+                     "TCP: close a connection that sends nothing, or reads nothing, for this many seconds "
+                     "(0 = never, at most 86400; default 30)")
+          ->check(CLI::Range(0.0, 86400.0));
+  idle_opt->needs(tcp_opt);
   stdio_opt->excludes(tty_opt)->excludes(tcp_opt);
   tty_opt->excludes(tcp_opt);
   try {
@@ -160,6 +192,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "stereohil-stub: 127.0.0.1:%d: %s\n", tcp_port, std::strerror(errno));
     return 2;
   }
+  // Whole milliseconds (poll() takes an int; the option is at most a day).
+  const int idle_ms = idle_timeout_s > 0 ? static_cast<int>(std::ceil(idle_timeout_s * 1000.0)) : -1;
   std::fprintf(stderr, "stereohil-stub: listening on 127.0.0.1:%d\n", tcp_port);
   for (;;) {
     const int conn = ::accept(listener, nullptr, nullptr);
@@ -169,7 +203,12 @@ int main(int argc, char** argv) {
       return 1;
     }
     ::setsockopt(conn, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-    serve(conn, conn, identity);
+    if (idle_ms > 0) {
+      // A client that stops reading blocks our writes; give up on it after the same time.
+      timeval tv{idle_ms / 1000, (idle_ms % 1000) * 1000};
+      ::setsockopt(conn, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+    }
+    serve(conn, conn, identity, idle_ms);
     ::close(conn);
   }
 }
