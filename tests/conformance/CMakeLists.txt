@@ -2,7 +2,9 @@
 # One ctest entry per backend, each one process, so a backend's board (for QEMU: one emulator)
 # serves all of its cases.
 find_package(Boost REQUIRED)
-add_executable(conformance_tests conformance_test.cc peer.cc wire.cc images.cc backends.cc)
+add_executable(conformance_tests conformance_test.cc peer.cc wire.cc images.cc backends.cc
+               ${PROJECT_SOURCE_DIR}/tests/harness/e2e/process.cc)
+target_include_directories(conformance_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/harness/e2e)
 target_compile_features(conformance_tests PRIVATE cxx_std_20)
 target_compile_definitions(conformance_tests PRIVATE STEREOHIL_STUB_BIN="$<TARGET_FILE:stereohil-stub>")
 target_link_libraries(conformance_tests PRIVATE stereohil_transport stereohil_endpoint stereohil_core_clock_host
@@ -10,7 +12,7 @@ target_link_libraries(conformance_tests PRIVATE stereohil_transport stereohil_en
 stereohil_host_warnings(conformance_tests)
 add_dependencies(conformance_tests stereohil-stub)
 
-set(_backends in_process stub_pty)
+set(_backends in_process stub_pty stub_tcp)
 if(TARGET stereohil_firmware)
   target_compile_definitions(conformance_tests PRIVATE STEREOHIL_FIRMWARE_EMU_ELF="${STEREOHIL_FIRMWARE_EMU_ELF}")
   add_dependencies(conformance_tests stereohil_firmware)

@@ -1,10 +1,17 @@
 // The boards the conformance suite can drive. Add a backend (USB, a real serial port) by
 // implementing Backend (link.h) and listing it in backends() at the end of this file.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <boost/asio/io_context.hpp>
 #include <deque>
 #include <optional>
+#include <thread>
 
 #include "link.h"
+#include "process.h"
 #include "stereohil/endpoint/board_endpoint.h"
 #include "stereohil/transport/byte_stream.h"
 #include "stereohil/transport/qemu.h"
@@ -166,6 +173,59 @@ class StubBackend final : public Backend {
   std::unique_ptr<StreamLink> link_;
 };
 
+// ---- stereohil-stub --tcp: one stub process, every start() a new connection ----------------------
+// Each accepted connection is a board start (PROTOCOL.md section 7.1), so the suite's board-start
+// rules check that too.
+class StubTcpBackend final : public Backend {
+ public:
+  std::string name() const override { return "stub_tcp"; }
+  Link& start() override {
+    if (!process_) launch();
+    link_.reset();  // hang up: the stub goes back to accept()
+    link_ = std::make_unique<StreamLink>(io_, transport::connect_tcp(io_, "127.0.0.1", port_), "stereohil-stub --tcp");
+    return *link_;
+  }
+  milliseconds answer_timeout() const override { return milliseconds(5000); }
+  std::vector<std::string> drain_diagnostics() override {
+    std::vector<std::string> lines;
+    if (!process_) return lines;
+    const std::string all = process_->stderr_so_far();
+    for (std::size_t start = seen_; start < all.size();) {
+      const std::size_t end = all.find('\n', start);
+      if (end == std::string::npos) break;
+      lines.push_back(all.substr(start, end - start));
+      seen_ = start = end + 1;
+    }
+    return lines;
+  }
+  ~StubTcpBackend() override { link_.reset(); }
+
+ private:
+  void launch() {
+    // A port the kernel just handed out and took back: free unless another process races for it.
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+    socklen_t len = sizeof addr;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+    ::close(fd);
+    port_ = ntohs(addr.sin_port);
+    process_ = std::make_unique<testing::Process>(std::vector<std::string>{STEREOHIL_STUB_BIN, "--tcp", std::to_string(port_)});
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (process_->stderr_so_far().find("listening") == std::string::npos) {
+      if (std::chrono::steady_clock::now() > deadline) throw LinkError("stereohil-stub --tcp did not start listening");
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+  }
+  asio::io_context io_;
+  std::uint16_t port_ = 0;
+  std::size_t seen_ = 0;  // stderr bytes already returned as diagnostics
+  std::unique_ptr<testing::Process> process_;
+  std::unique_ptr<StreamLink> link_;
+};
+
 #ifdef STEREOHIL_FIRMWARE_EMU_ELF
 // ---- stereohil-fw-emu.elf on QEMU's netduinoplus2 (the harness's own QemuProcess) -------------
 class QemuBackend final : public Backend {
@@ -208,6 +268,7 @@ const std::vector<BackendEntry>& backends() {
   static const std::vector<BackendEntry> list = {
       {"in_process", &make<InProcessBackend>},
       {"stub_pty", &make<StubBackend>},
+      {"stub_tcp", &make<StubTcpBackend>},
 #ifdef STEREOHIL_FIRMWARE_EMU_ELF
       {"qemu", &make<QemuBackend>},
 #endif

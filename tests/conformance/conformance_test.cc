@@ -124,6 +124,23 @@ std::string hex32(std::uint32_t v) {
 
 // ==== 7.1 Board start ===========================================================================
 
+TEST_P(Conformance, BoardStartForgetsEverything) {
+  // A session with a configuration, frames and damaged input, then board start (for the TCP stub:
+  // a new connection): counters from zero, no configuration, awaiting HELLO.
+  peer().new_session(quick_params());
+  const auto px = textured_pair(19, 4);
+  peer().send(frame_pair(px, 1));
+  peer().send_bytes({0x03, 0x11, 0x22, 0x00}, 1);
+  peer().settle();
+  peer().start_board();
+  const auto s = peer().send(frame_pair(px, 2));
+  expect_only_error(peer().settle(), ErrorCode::kNotConfigured, u8(MsgType::kFramePair), s.seq);
+  const auto stats = peer().link_stats();
+  EXPECT_EQ(stats.frames_ok, 3u) << "the FRAME_PAIR, the PING and the request since board start";
+  EXPECT_EQ(stats.rejected_short, 0u);
+  EXPECT_EQ(stats.bytes_received, peer().bytes_written());
+}
+
 TEST_P(Conformance, BoardStartAnnouncesBoardInfo) {
   fresh_board();
   const auto& info = peer().announcement();
