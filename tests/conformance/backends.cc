@@ -1,16 +1,12 @@
 // The boards the conformance suite can drive. Add a backend (USB, a real serial port) by
 // implementing Backend (link.h) and listing it in backends() at the end of this file.
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <boost/asio/io_context.hpp>
 #include <deque>
 #include <optional>
 #include <thread>
 
 #include "link.h"
+#include "loopback.h"
 #include "process.h"
 #include "stereohil/endpoint/board_endpoint.h"
 #include "stereohil/transport/byte_stream.h"
@@ -146,32 +142,58 @@ class StreamLink final : public Link {
   bool reading_ = false;
 };
 
-// ---- stereohil-stub on a PTY (the harness's own StubProcess) ---------------------------------
-class StubBackend final : public Backend {
+// ---- a board in a child process the harness transport starts: every start() a new process -----
+// P is transport::StubProcess (stereohil-stub on a PTY) or transport::QemuProcess
+// (stereohil-fw-emu.elf on QEMU's netduinoplus2); Traits says how to start one.
+template <class Traits>
+class ProcessBackend final : public Backend {
  public:
-  std::string name() const override { return "stub_pty"; }
+  std::string name() const override { return Traits::kName; }
   Link& start() override {
     stop();
-    process_ = std::make_unique<transport::StubProcess>(io_, STEREOHIL_STUB_BIN);
-    link_ = std::make_unique<StreamLink>(io_, process_->take_stream(), "stereohil-stub");
+    process_ = Traits::launch(io_);
+    link_ = std::make_unique<StreamLink>(io_, process_->take_stream(), Traits::kName);
     return *link_;
   }
-  milliseconds answer_timeout() const override { return milliseconds(5000); }
+  milliseconds answer_timeout() const override { return Traits::kAnswerTimeout; }
   std::vector<std::string> drain_diagnostics() override {
-    return process_ ? process_->drain_stderr() : std::vector<std::string>{};
+    return process_ ? Traits::drain(*process_) : std::vector<std::string>{};
   }
-  ~StubBackend() override { stop(); }
+  ~ProcessBackend() override { stop(); }
 
  private:
   void stop() {
-    link_.reset();
+    link_.reset();  // closing the link is what ends the board
     if (process_) process_->stop();
     process_.reset();
   }
   asio::io_context io_;
-  std::unique_ptr<transport::StubProcess> process_;
+  std::unique_ptr<typename Traits::Process> process_;
   std::unique_ptr<StreamLink> link_;
 };
+
+struct StubPty {
+  using Process = transport::StubProcess;
+  static constexpr const char* kName = "stub_pty";
+  static constexpr milliseconds kAnswerTimeout{5000};
+  static std::unique_ptr<Process> launch(asio::io_context& io) {
+    return std::make_unique<Process>(io, STEREOHIL_STUB_BIN);
+  }
+  static std::vector<std::string> drain(Process& p) { return p.drain_stderr(); }
+};
+
+#ifdef STEREOHIL_FIRMWARE_EMU_ELF
+struct Qemu {
+  using Process = transport::QemuProcess;
+  static constexpr const char* kName = "qemu";
+  // Several queued pairs of emulated Cortex-M4 compute, on a machine busy with other builds.
+  static constexpr milliseconds kAnswerTimeout{30000};
+  static std::unique_ptr<Process> launch(asio::io_context& io) {
+    return std::make_unique<Process>(io, transport::find_qemu_executable(), STEREOHIL_FIRMWARE_EMU_ELF);
+  }
+  static std::vector<std::string> drain(Process& p) { return p.drain_console(); }
+};
+#endif
 
 // ---- stereohil-stub --tcp: one stub process, every start() a new connection ----------------------
 // Each accepted connection is a board start (PROTOCOL.md section 7.1), so the suite's board-start
@@ -202,16 +224,7 @@ class StubTcpBackend final : public Backend {
 
  private:
   void launch() {
-    // A port the kernel just handed out and took back: free unless another process races for it.
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-    socklen_t len = sizeof addr;
-    ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-    ::close(fd);
-    port_ = ntohs(addr.sin_port);
+    port_ = free_loopback_port();
     process_ = std::make_unique<testing::Process>(std::vector<std::string>{STEREOHIL_STUB_BIN, "--tcp", std::to_string(port_)});
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
     while (process_->stderr_so_far().find("listening") == std::string::npos) {
@@ -226,37 +239,6 @@ class StubTcpBackend final : public Backend {
   std::unique_ptr<StreamLink> link_;
 };
 
-#ifdef STEREOHIL_FIRMWARE_EMU_ELF
-// ---- stereohil-fw-emu.elf on QEMU's netduinoplus2 (the harness's own QemuProcess) -------------
-class QemuBackend final : public Backend {
- public:
-  std::string name() const override { return "qemu"; }
-  Link& start() override {
-    stop();
-    process_ = std::make_unique<transport::QemuProcess>(io_, transport::find_qemu_executable(),
-                                                        STEREOHIL_FIRMWARE_EMU_ELF);
-    link_ = std::make_unique<StreamLink>(io_, process_->take_stream(), "qemu");
-    return *link_;
-  }
-  // Several queued pairs of emulated Cortex-M4 compute, on a machine busy with other builds.
-  milliseconds answer_timeout() const override { return milliseconds(30000); }
-  std::vector<std::string> drain_diagnostics() override {
-    return process_ ? process_->drain_console() : std::vector<std::string>{};
-  }
-  ~QemuBackend() override { stop(); }
-
- private:
-  void stop() {
-    link_.reset();
-    if (process_) process_->stop();
-    process_.reset();
-  }
-  asio::io_context io_;
-  std::unique_ptr<transport::QemuProcess> process_;
-  std::unique_ptr<StreamLink> link_;
-};
-#endif
-
 template <class B>
 std::unique_ptr<Backend> make() {
   return std::make_unique<B>();
@@ -267,10 +249,10 @@ std::unique_ptr<Backend> make() {
 const std::vector<BackendEntry>& backends() {
   static const std::vector<BackendEntry> list = {
       {"in_process", &make<InProcessBackend>},
-      {"stub_pty", &make<StubBackend>},
+      {"stub_pty", &make<ProcessBackend<StubPty>>},
       {"stub_tcp", &make<StubTcpBackend>},
 #ifdef STEREOHIL_FIRMWARE_EMU_ELF
-      {"qemu", &make<QemuBackend>},
+      {"qemu", &make<ProcessBackend<Qemu>>},
 #endif
   };
   return list;
