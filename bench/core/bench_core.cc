@@ -124,10 +124,11 @@ void BM_SnakeGate(benchmark::State& st, const Pair& (*pair)()) {
   const core::Params params;
   core::Xorshift32 rng(params.seed);
   proto::Gate gates[proto::kMaxGates];
+  core::GateWorkspace ws;
   core::GateDetection det;
   for (auto _ : st) {
     rng.reseed(params.seed);
-    det = core::detect_gates(p.left.data, params, rng, gates, proto::kMaxGates);
+    det = core::detect_gates(p.left.data, params, rng, gates, &ws);
     benchmark::DoNotOptimize(gates[0]);
   }
   st.counters["gates"] = static_cast<double>(det.gate_count);

@@ -113,6 +113,14 @@ struct VisionArgs {
   bool json = false;
 };
 
+struct DoorsetArgs {
+  std::uint32_t seed = 1;
+  int per_condition = 12;
+  std::string config, out;
+  bool json = false;
+};
+int vision_doorset_command(const DoorsetArgs& a);
+
 int run_command(const RunArgs& args);
 int record_command(const RecordArgs& args);
 int world_dump_command(const std::string& what);

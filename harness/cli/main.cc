@@ -217,6 +217,16 @@ int main(int argc, char** argv) {
   gates_cmd->add_option("--overlay", va.overlay, "write the image with the gates drawn");
   gates_cmd->add_option("--config", va.config, "algorithm parameters, JSON (defaults: the paper's)");
   gates_cmd->add_flag("--json", va.json, "JSON output");
+  DoorsetArgs da;
+  auto* doorset_cmd = vision->add_subcommand(
+      "doorset", "the door detector on the generated hard door set: recall, false doors, centre error per condition");
+  doorset_cmd->add_option("--seed", da.seed, "set seed")->capture_default_str();
+  doorset_cmd->add_option("--per-condition", da.per_condition, "images per condition (combined: 3x)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  doorset_cmd->add_option("--config", da.config, "algorithm parameters, JSON (defaults: the paper's)");
+  doorset_cmd->add_option("--out", da.out, "write the images, labels and detections (labels.json) to DIR");
+  doorset_cmd->add_flag("--json", da.json, "JSON output");
 
   auto* world_cmd = app.add_subcommand("world", "scene files (scenes/README.md)");
   world_cmd->require_subcommand(1);
@@ -277,6 +287,7 @@ int main(int argc, char** argv) {
     if (import_cmd.chosen()) return import_cmd.run();
     if (*stereo_cmd) return vision_stereo_command(va);
     if (*gates_cmd) return vision_gates_command(va);
+    if (*doorset_cmd) return vision_doorset_command(da);
     if (*world_dump) return world_dump_command(world_what);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "stereohil: %s\n", e.what());

@@ -193,7 +193,8 @@ int vision_gates_command(const VisionArgs& a) {
   const core::Params params = load_params(a.config);
   core::Xorshift32 rng(params.seed);
   proto::Gate gates[proto::kMaxGates];
-  const core::GateDetection det = core::detect_gates(image.data(), params, rng, gates, proto::kMaxGates);
+  auto ws = std::make_unique<core::GateWorkspace>();
+  const core::GateDetection det = core::detect_gates(image.data(), params, rng, gates, ws.get());
   if (!overlay.empty()) {
     overlay::FrameView view;
     view.left = image.data();

@@ -2,6 +2,7 @@
 # paths, the closed-loop vehicle model and mission bookkeeping (docs/DESIGN.md "Honest simulation").
 add_library(stereohil_world STATIC
   src/closed_loop.cc
+  src/door_set.cc
   src/door_truth.cc
   src/json.cc
   src/math.cc

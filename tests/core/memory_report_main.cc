@@ -14,6 +14,7 @@ int main() {
   std::printf("prng             %zu\n", m.prng);
   std::printf("params           %zu\n", m.params);
   std::printf("gate_stats       %zu\n", m.gate_stats);
+  std::printf("gate_workspace   %zu\n", m.gate_workspace);
   std::printf("pipeline_total   %zu (limit 65536, frame buffers excluded)\n", m.pipeline_total);
   return m.pipeline_total <= 64u * 1024u ? 0 : 1;
 }

@@ -146,7 +146,8 @@ TEST(Pipeline, ResultMatchesStandAloneStages) {
   // The first frame after configure stands for frame_seq 0.
   Xorshift32 rng(frame_seed(Params{}.seed, 0));
   proto::Gate gates[proto::kMaxGates];
-  const GateDetection det = detect_gates(f.left[1].data(), Params{}, rng, gates, proto::kMaxGates);
+  GateWorkspace gate_ws;
+  const GateDetection det = detect_gates(f.left[1].data(), Params{}, rng, gates, &gate_ws);
   ASSERT_EQ(det.gate_count, r.gate_count);
   for (std::size_t i = 0; i < det.gate_count; ++i) expect_same_gate(gates[i], r.gates[i]);
   EXPECT_EQ(det.door_found, r.door_valid == 1);
@@ -157,8 +158,9 @@ TEST(Pipeline, ResultMatchesStandAloneStages) {
 // bound does not reshuffle the next frame's samples, whatever came before.
 TEST(Pipeline, AFrameThatExhaustsTheBudgetLeavesTheNextFrameUnchanged) {
   static Frames f;
-  static Image dark;
-  for (auto& v : dark.px) v = 50;  // all in the door range: every sample snakes until the bound
+  static Image dark;  // dark lines 3 px wide every 8 px: every sample on one snakes until the bound
+  for (int y = 0; y < kHeight; ++y)
+    for (int x = 0; x < kWidth; ++x) dark.at(x, y) = (x % 8 < 3 || y % 8 < 3) ? 50 : 200;
   ASSERT_EQ(g_pipeline.configure(Params{}), proto::Status::kOk);
   ASSERT_EQ(g_other.configure(Params{}), proto::Status::kOk);
   proto::Result a0, a1, b0, b1;
@@ -178,8 +180,9 @@ TEST(Pipeline, AFrameThatExhaustsTheBudgetLeavesTheNextFrameUnchanged) {
   // frames leave the generator in different states.
   Xorshift32 after_door(Params{}.seed), after_dark(Params{}.seed);
   proto::Gate scratch[proto::kMaxGates];
-  (void)detect_gates(f.left[1].data(), Params{}, after_door, scratch, proto::kMaxGates);
-  (void)detect_gates(dark.data(), Params{}, after_dark, scratch, proto::kMaxGates);
+  GateWorkspace ws;
+  (void)detect_gates(f.left[1].data(), Params{}, after_door, scratch, &ws);
+  (void)detect_gates(dark.data(), Params{}, after_dark, scratch, &ws);
   EXPECT_NE(after_door.state(), after_dark.state());
 }
 

@@ -17,12 +17,13 @@ using testing::Image;
 struct Detection {
   GateDetection det;
   proto::Gate gates[proto::kMaxGates];
+  GateWorkspace ws;
 };
 
 Detection run(const Image& im, const Params& p = Params{}) {
   Detection r;
   Xorshift32 rng(p.seed);
-  r.det = detect_gates(im.data(), p, rng, r.gates, proto::kMaxGates);
+  r.det = detect_gates(im.data(), p, rng, r.gates, &r.ws);
   return r;
 }
 
@@ -140,7 +141,7 @@ TEST(SnakeGate, ClosedDoorIsNotAnOpenDoor) {
   ASSERT_GE(r.det.gate_count, 1u);
   for (std::size_t i = 0; i < r.det.gate_count; ++i) {
     EXPECT_EQ(r.det.side_mask[i], kSideTop | kSideLeft | kSideRight);
-    EXPECT_EQ(door_filter(im.data(), Params{}, r.gates[i], r.det.side_mask[i]), 3);  // centre line
+    EXPECT_EQ(door_filter(im.data(), Params{}, r.gates[i], r.det.side_mask[i], r.ws), 3);  // centre line
   }
 }
 
@@ -203,9 +204,17 @@ TEST(SnakeGate, BlankWallFindsNothingAndStopsAtMaxGates) {
   EXPECT_EQ(r.det.gate_count, 5u);
 }
 
-TEST(SnakeGate, UniformDarkImageIsBoundedByThePixelTestBudget) {
+// Dark lines 3 px wide every 8 px both ways on a bright wall: every sample on a line starts a
+// search whose snakes run the length of the image.
+Image dark_grid() {
   Image im;
-  for (auto& v : im.px) v = 50;
+  for (int y = 0; y < kHeight; ++y)
+    for (int x = 0; x < kWidth; ++x) im.at(x, y) = (x % 8 < 3 || y % 8 < 3) ? 50 : 200;
+  return im;
+}
+
+TEST(SnakeGate, DenseDarkGridIsBoundedByThePixelTestBudget) {
+  const Image im = dark_grid();
   const Detection a = run(im);
   EXPECT_EQ(a.det.stats.budget_exhausted, 1);
   EXPECT_EQ(a.det.stats.pixel_tests, kMaxPixelTests);  // a hard bound: the last search is cut short
@@ -284,6 +293,95 @@ TEST(SnakeGate, SameSeedSameGatesOtherSeedStillFindsDoor) {
   EXPECT_NEAR(c.det.door.cx, a.det.door.cx, 1.0f);
 }
 
+// A door image under another exposure: every gray level times `gain`, and darker towards the
+// corners (vignetting, relative illumination falling to `corner` there).
+Image exposed(const Image& im, double gain, double corner) {
+  Image out;
+  for (int y = 0; y < kHeight; ++y) {
+    for (int x = 0; x < kWidth; ++x) {
+      const double dx = (x - 63.5) / 63.5, dy = (y - 47.5) / 47.5;
+      const double r2 = (dx * dx + dy * dy) / 2.0;  // 1 at the corner
+      const double v = im.at(x, y) * gain * (1.0 - (1.0 - corner) * r2);
+      out.at(x, y) = static_cast<std::uint8_t>(std::min(255.0, std::lround(v) * 1.0));
+    }
+  }
+  return out;
+}
+
+TEST(SnakeGate, ColourRangeFollowsExposureAndVignetting) {
+  // At 0.55 gain with the corners at 0.7, the wall (140..250) drops to 54..138 and much of it
+  // into the fixed range 5..108: the fixed range sees a dark blotchy wall, the exposure-following
+  // range still sees only the frame (40 -> 15..22).
+  const Image im = exposed(door_image(), 0.55, 0.7);
+  Params fixed;
+  fixed.gray_ratio_q8 = 0;
+  const Detection f = run(im, fixed);
+  const Detection a = run(im);
+  ASSERT_TRUE(a.det.door_found);
+  EXPECT_NEAR(a.det.door.cx, 59.5f, 1.0f);
+  EXPECT_NEAR(a.det.door.cy, (21.5f + 85.0f) / 2.0f, 1.5f);
+  EXPECT_FALSE(f.det.door_found && std::fabs(f.det.door.cx - 59.5f) < 1.0f &&
+               std::fabs(f.det.door.half_height - a.det.door.half_height) < 1.0f)
+      << "the fixed range should not see this door as cleanly";
+  EXPECT_GT(f.det.stats.searches, 4 * a.det.stats.searches) << "the dimmed wall is in the fixed range";
+  // Brighter than nominal: the bound stays at gray_max (the range only ever narrows).
+  const Detection b = run(exposed(door_image(), 1.25, 1.0));
+  ASSERT_TRUE(b.det.door_found);
+  EXPECT_NEAR(b.det.door.cx, 59.5f, 1.0f);
+}
+
+TEST(SnakeGate, ColourRangeBoundsAreRatioTimesTheLocalBrightLevel) {
+  Image im;
+  for (auto& v : im.px) v = 200;
+  im.at(5, 5) = 250;  // block (0, 0): reaches blocks 0..2 in both directions
+  Params p;
+  GateWorkspace ws;
+  colour_range(im.data(), p, &ws);
+  const unsigned near = (p.gray_ratio_q8 * 250u) >> 8, far = (p.gray_ratio_q8 * 200u) >> 8;
+  EXPECT_EQ(ws.range_hi[0], std::min<unsigned>(near, p.gray_max));
+  EXPECT_EQ(ws.range_hi[2 * kRangeBlockCols + 2], std::min<unsigned>(near, p.gray_max));
+  EXPECT_EQ(ws.range_hi[3], std::min<unsigned>(far, p.gray_max));
+  EXPECT_EQ(ws.range_hi[3 * kRangeBlockCols], std::min<unsigned>(far, p.gray_max));
+  // A dim view: bounds follow it down, never below gray_min.
+  for (auto& v : im.px) v = 100;
+  colour_range(im.data(), p, &ws);
+  EXPECT_EQ(ws.range_hi[40], (p.gray_ratio_q8 * 100u) >> 8);
+  for (auto& v : im.px) v = 4;
+  colour_range(im.data(), p, &ws);
+  EXPECT_EQ(ws.range_hi[40], p.gray_min);
+  // Ratio 0: the fixed range.
+  p.gray_ratio_q8 = 0;
+  colour_range(im.data(), p, &ws);
+  for (std::uint8_t b : ws.range_hi) EXPECT_EQ(b, p.gray_max);
+}
+
+TEST(SnakeGate, SamplesInsideAFilledAreaStartNoSearch) {
+  // A dark square 50 x 50 px on a bright wall, in the fixed range: the samples that fall 7 px or
+  // more inside it (replayed from the same stream: x then y per sample) start no search.
+  Image im = testing::wall(5);
+  testing::fill(im, 39, 23, 88, 72, 50);
+  Params fixed;
+  fixed.gray_ratio_q8 = 0;
+  const Detection r = run(im, fixed);
+  Xorshift32 replay(fixed.seed);
+  unsigned deep = 0, in_square = 0;
+  for (unsigned i = 0; i < r.det.stats.samples; ++i) {
+    const int x = static_cast<int>(replay.below(kWidth));
+    const int y = static_cast<int>(replay.below(kHeight));
+    if (x >= 39 && x <= 88 && y >= 23 && y <= 72) ++in_square;
+    if (x >= 39 + 7 && x <= 88 - 7 && y >= 23 + 7 && y <= 72 - 7) ++deep;
+  }
+  ASSERT_GT(deep, 10u) << r.det.stats.samples << " samples";
+  EXPECT_EQ(r.det.stats.skipped_filled + r.det.stats.skipped_inside >= deep, true);
+  EXPECT_LE(r.det.stats.searches, in_square - deep) << "only samples near the square's edge search";
+  // A dark cabinet (40 x 40 px) beside the door does not hide the door.
+  Image c = door_image();
+  testing::fill(c, 84, 40, 123, 79, 45);
+  const Detection d = run(c);
+  ASSERT_TRUE(d.det.door_found);
+  EXPECT_NEAR(d.det.door.cx, 59.5f, 1.0f);
+}
+
 TEST(SnakeGate, NeighbourOrderFollowsSpec) {
   // Up: (0,-1), (0,-2), (+1,-1), (-1,-1), (+1,-2), (-1,-2), (+2,-2), (-2,-2).
   const std::uint8_t lo = 5, hi = 108;
@@ -350,6 +448,33 @@ TEST(SnakeGate, NeighbourOrderFollowsSpec) {
     const PointI e = snake_end(im.data(), lo, hi, 60, 60, SnakeDir::kLeft);
     EXPECT_EQ(e.x, 59);
     EXPECT_EQ(e.y, 61);
+  }
+  {
+    Image im = fresh();  // after the eight, straight jumps over 2 and 3 px: (0,-3), (0,-4)
+    im.at(60, 60) = 40;
+    im.at(60, 57) = 40;  // gap of 2
+    im.at(60, 53) = 40;  // gap of 3
+    im.at(60, 48) = 40;  // gap of 4: not jumped
+    const PointI e = snake_end(im.data(), lo, hi, 60, 60, SnakeDir::kUp);
+    EXPECT_EQ(e.x, 60);
+    EXPECT_EQ(e.y, 53);
+  }
+  {
+    Image im = fresh();  // every one of the eight comes before a jump
+    im.at(60, 60) = 40;
+    im.at(58, 58) = 40;
+    im.at(60, 57) = 40;
+    const PointI e = snake_end(im.data(), lo, hi, 60, 60, SnakeDir::kUp);
+    EXPECT_EQ(e.x, 58);
+    EXPECT_EQ(e.y, 58);
+  }
+  {
+    Image im = fresh();  // jumps turn with the direction: right jumps (+3,0)
+    im.at(60, 60) = 40;
+    im.at(63, 60) = 40;
+    const PointI e = snake_end(im.data(), lo, hi, 60, 60, SnakeDir::kRight);
+    EXPECT_EQ(e.x, 63);
+    EXPECT_EQ(e.y, 60);
   }
   {
     Image im = fresh();  // stops at the image border

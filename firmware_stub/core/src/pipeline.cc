@@ -41,7 +41,7 @@ void Pipeline::process(const std::uint8_t* left, const std::uint8_t* right, std:
   const std::uint64_t t1 = board_clock_now();
   const proto::DropletOutput drop = droplet_.update(disparity_);
   const std::uint64_t t2 = board_clock_now();
-  const GateDetection det = detect_gates(left, params_, rng_, out->gates, proto::kMaxGates);
+  const GateDetection det = detect_gates(left, params_, rng_, out->gates, &gate_ws_);
   const std::uint64_t t3 = board_clock_now();
   const proto::ControlOutput ctl = control_.update(det.door_found, det.door, drop, measured_heading);
   const std::uint64_t t4 = board_clock_now();
@@ -81,6 +81,7 @@ MemoryReport memory_report() {
   m.prng = sizeof(Xorshift32);
   m.params = sizeof(Params);
   m.gate_stats = sizeof(GateStats);
+  m.gate_workspace = sizeof(GateWorkspace);
   return m;
 }
 

@@ -7,6 +7,9 @@ namespace {
 
 // A bar wider than this, measured across a side, is a filled area rather than a frame line.
 constexpr int kMaxBarWidth = 12;
+// A sample with in-range pixels this far away on all four sides lies inside a filled area (no
+// bar is that wide in both directions): no search starts there.
+constexpr int kFilledReach = kMaxBarWidth / 2 + 1;
 // Skip-test margin beyond the bar's half thickness (px).
 constexpr float kSkipMargin = 1.5f;
 // Share of each half-extent of the opening that the door centre-line test looks at: stays clear
@@ -20,9 +23,14 @@ struct Pt {
 
 enum Dir : std::uint8_t { kUp = 0, kDown = 1, kLeft = 2, kRight = 3 };
 
-// Neighbour order, going up (docs/DESIGN.md "Snake-gate").
-constexpr std::int8_t kUpOffsets[8][2] = {{0, -1}, {0, -2}, {1, -1}, {-1, -1},
-                                          {1, -2}, {-1, -2}, {2, -2}, {-2, -2}};
+// Neighbour order, going up (docs/DESIGN.md "Snake-gate"): the specified eight, then straight
+// jumps over a gap of 2 and 3 px. A bar about 1 px wide whose pixels straddle two columns is
+// half-covered there, lighter than the range, for a few pixels at a time; so is a blurred bar.
+// The jumps are tried last and straight only, so they bridge such gaps without letting the snake
+// turn into anything the eight would not reach.
+constexpr int kSnakeSteps = 10;
+constexpr std::int8_t kUpOffsets[kSnakeSteps][2] = {{0, -1}, {0, -2}, {1, -1},  {-1, -1}, {1, -2},
+                                                    {-1, -2}, {2, -2}, {-2, -2}, {0, -3}, {0, -4}};
 
 constexpr Pt step(Dir d, int i) {
   const int dx = kUpOffsets[i][0];
@@ -39,20 +47,20 @@ constexpr Pt step(Dir d, int i) {
 // The snake's inner loop reads its neighbour offsets from a table rather than mapping them per
 // test: the detector's work is dominated by these tests.
 struct StepTable {
-  Pt d[4][8];
+  Pt d[4][kSnakeSteps];
 };
 constexpr StepTable make_steps() {
   StepTable t{};
   for (int dir = 0; dir < 4; ++dir)
-    for (int i = 0; i < 8; ++i) t.d[dir][i] = step(static_cast<Dir>(dir), i);
+    for (int i = 0; i < kSnakeSteps; ++i) t.d[dir][i] = step(static_cast<Dir>(dir), i);
   return t;
 }
 constexpr StepTable kSteps = make_steps();
 
 struct Ctx {
   const std::uint8_t* img;
+  const std::uint8_t* hi;  // upper bound per range block (GateWorkspace::range_hi)
   std::uint8_t lo;
-  std::uint8_t hi;
   int min_side;
   mutable std::uint32_t tests = 0;  // pixel tests so far: the detector's work measure
   // Tests allowed; once they are used up every test fails, so a search that is under way ends
@@ -67,8 +75,9 @@ struct Ctx {
         static_cast<unsigned>(y) >= static_cast<unsigned>(kHeight)) {
       return false;
     }
-    // lo <= hi (validated): one unsigned compare tests both bounds.
-    return static_cast<unsigned>(img[y * kWidth + x] - lo) <= static_cast<unsigned>(hi - lo);
+    // lo <= bound (colour_range keeps every bound >= gray_min): one unsigned compare tests both.
+    const unsigned bound = hi[(y / kRangeBlockPx) * kRangeBlockCols + x / kRangeBlockPx];
+    return static_cast<unsigned>(img[y * kWidth + x] - lo) <= bound - lo;
   }
 };
 
@@ -76,8 +85,8 @@ Pt snake(const Ctx& c, Pt p, Dir d) {
   const Pt* const o = kSteps.d[d];
   for (;;) {
     int i = 0;
-    while (i < 8 && !c.in(p.x + o[i].x, p.y + o[i].y)) ++i;
-    if (i == 8) return p;
+    while (i < kSnakeSteps && !c.in(p.x + o[i].x, p.y + o[i].y)) ++i;
+    if (i == kSnakeSteps) return p;
     p.x += o[i].x;
     p.y += o[i].y;
   }
@@ -295,23 +304,18 @@ inline float max4(float a, float b, float c, float d) {
 // Most samples fall outside every kept gate's box, which is four compares instead of the four
 // cross products of point_in_quad; a point outside the box is outside the convex quad, so the box
 // only short-cuts the exact test.
-struct SkipArea {
-  Quad quad;
-  float x0 = 0, x1 = 0, y0 = 0, y1 = 0;
-
-  static SkipArea of(const Quad& q) {
-    SkipArea a;
-    a.quad = q;
-    a.x0 = min4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x);
-    a.x1 = max4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x);
-    a.y0 = min4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y);
-    a.y1 = max4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y);
-    return a;
-  }
-  bool contains(float x, float y) const {
-    return x >= x0 && x <= x1 && y >= y0 && y <= y1 && point_in_quad(quad, x, y);
-  }
-};
+void set_skip(GateWorkspace* ws, std::size_t k, const Quad& q) {
+  ws->skip_quad[k] = q;
+  float* b = ws->skip_box[k];
+  b[0] = min4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x);
+  b[1] = max4(q.c[0].x, q.c[1].x, q.c[2].x, q.c[3].x);
+  b[2] = min4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y);
+  b[3] = max4(q.c[0].y, q.c[1].y, q.c[2].y, q.c[3].y);
+}
+inline bool in_skip(const GateWorkspace& ws, std::size_t k, float x, float y) {
+  const float* b = ws.skip_box[k];
+  return x >= b[0] && x <= b[1] && y >= b[2] && y <= b[3] && point_in_quad(ws.skip_quad[k], x, y);
+}
 
 inline bool in_at(const Ctx& c, PointF p) {
   return c.in(round_to_int(p.x), round_to_int(p.y));
@@ -455,7 +459,9 @@ proto::Gate to_gate(const Rect& r, float fitness, int sides) {
 }  // namespace
 
 PointI snake_end(const std::uint8_t* image, std::uint8_t lo, std::uint8_t hi, int x, int y, SnakeDir dir) {
-  const Ctx c{image, lo, hi, 0, 0};
+  std::uint8_t bounds[kRangeBlocks];
+  for (std::uint8_t& b : bounds) b = hi;
+  const Ctx c{image, bounds, lo, 0, 0};
   const Pt e = snake(c, Pt{x, y}, static_cast<Dir>(dir));
   PointI r;
   r.x = e.x;
@@ -483,20 +489,76 @@ void gate_angles(proto::Gate* g) {
 }
 
 int door_filter(const std::uint8_t* image, const Params& params, const proto::Gate& gate,
-                std::uint8_t side_mask) {
-  const Ctx c{image, params.gray_min, params.gray_max, params.min_side_px, 0};
+                std::uint8_t side_mask, const GateWorkspace& ws) {
+  const Ctx c{image, ws.range_hi, params.gray_min, params.min_side_px, 0};
   return door_test(c, params, rect_of(gate), side_mask);
 }
 
+namespace {
+
+// Maximum over +-kRangeReachBlocks along each of `lines` lines of `len` blocks (strides in
+// blocks: between lines, and between neighbours along a line).
+void block_max_filter(const std::uint8_t* in, std::uint8_t* out, int lines, int len, int line_stride,
+                      int step) {
+  for (int l = 0; l < lines; ++l) {
+    for (int i = 0; i < len; ++i) {
+      std::uint8_t m = 0;
+      for (int d = -kRangeReachBlocks; d <= kRangeReachBlocks; ++d) {
+        const int j = i + d;
+        if (j < 0 || j >= len) continue;
+        const std::uint8_t v = in[l * line_stride + j * step];
+        m = v > m ? v : m;
+      }
+      out[l * line_stride + i * step] = m;
+    }
+  }
+}
+
+}  // namespace
+
+void colour_range(const std::uint8_t* image, const Params& p, GateWorkspace* ws) {
+  std::uint8_t* const hi = ws->range_hi;
+  if (p.gray_ratio_q8 == 0) {
+    for (int i = 0; i < kRangeBlocks; ++i) {
+      hi[i] = p.gray_max;
+      ws->bright[i] = 0;
+    }
+    return;
+  }
+  // Block maxima, row by row (one pass over the image in memory order).
+  std::uint8_t* const bm = ws->bright;
+  for (int i = 0; i < kRangeBlocks; ++i) bm[i] = 0;
+  for (int y = 0; y < kHeight; ++y) {
+    const std::uint8_t* row = image + y * kWidth;
+    std::uint8_t* const brow = bm + (y / kRangeBlockPx) * kRangeBlockCols;
+    for (int bx = 0; bx < kRangeBlockCols; ++bx) {
+      std::uint8_t m = brow[bx];
+      for (int i = 0; i < kRangeBlockPx; ++i) {
+        const std::uint8_t v = row[bx * kRangeBlockPx + i];
+        m = v > m ? v : m;
+      }
+      brow[bx] = m;
+    }
+  }
+  // Separable dilation over +-kRangeReachBlocks: rows into hi, then columns back into bm.
+  block_max_filter(bm, hi, kRangeBlockRows, kRangeBlockCols, kRangeBlockCols, 1);
+  block_max_filter(hi, bm, kRangeBlockCols, kRangeBlockRows, 1, kRangeBlockCols);
+  for (int i = 0; i < kRangeBlocks; ++i) {
+    unsigned v = (static_cast<unsigned>(p.gray_ratio_q8) * bm[i]) >> 8;
+    if (v > p.gray_max) v = p.gray_max;
+    if (v < p.gray_min) v = p.gray_min;
+    hi[i] = static_cast<std::uint8_t>(v);
+  }
+}
+
 GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift32& rng,
-                           proto::Gate* gates, std::size_t max_gates) {
+                           proto::Gate* gates, GateWorkspace* ws) {
   GateDetection det;
-  const Ctx c{image, p.gray_min, p.gray_max, p.min_side_px, 0, kMaxPixelTests};
+  colour_range(image, p, ws);
+  const Ctx c{image, ws->range_hi, p.gray_min, p.min_side_px, 0, kMaxPixelTests};
   std::size_t cap = p.n_max_gates;
-  if (cap > max_gates) cap = max_gates;
   if (cap > proto::kMaxGates) cap = proto::kMaxGates;
-  SkipArea skip[proto::kMaxGates];
-  std::uint8_t masks[proto::kMaxGates];
+  std::uint8_t* const masks = ws->masks;
   std::size_t count = 0;
 
   for (std::uint32_t i = 0; i < p.n_samples && count < cap; ++i) {
@@ -510,12 +572,17 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     const float fx = static_cast<float>(x);
     const float fy = static_cast<float>(y);
     bool inside = false;
-    for (std::size_t g = 0; g < count && !inside; ++g) inside = skip[g].contains(fx, fy);
+    for (std::size_t g = 0; g < count && !inside; ++g) inside = in_skip(*ws, g, fx, fy);
     if (inside) {
       ++det.stats.skipped_inside;
       continue;
     }
     if (!c.in(x, y)) continue;
+    if (c.in(x - kFilledReach, y) && c.in(x + kFilledReach, y) && c.in(x, y - kFilledReach) &&
+        c.in(x, y + kFilledReach)) {
+      ++det.stats.skipped_filled;
+      continue;
+    }
     ++det.stats.searches;
 
     Candidate cand;
@@ -530,7 +597,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     const Quad q = rect_quad(r, cand.half_thickness + kSkipMargin);
     std::size_t dup = count;
     for (std::size_t k = 0; k < count; ++k) {
-      if (skip[k].contains(r.cx, r.cy)) {
+      if (in_skip(*ws, k, r.cx, r.cy)) {
         dup = k;
         break;
       }
@@ -538,14 +605,14 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
     if (dup < count) {
       if (fit > gates[dup].fitness) {
         gates[dup] = g;
-        skip[dup] = SkipArea::of(q);
+        set_skip(ws, dup, q);
         masks[dup] = cand.mask;
         ++det.stats.replaced;
       }
       continue;
     }
     gates[count] = g;
-    skip[count] = SkipArea::of(q);
+    set_skip(ws, count, q);
     masks[count] = cand.mask;
     ++count;
   }
@@ -555,7 +622,7 @@ GateDetection detect_gates(const std::uint8_t* image, const Params& p, Xorshift3
   for (std::size_t k = 0; k < count; ++k) det.side_mask[k] = masks[k];
   // The door filters run outside the sampling budget (at most two centre lines per kept gate):
   // with an exhausted budget every test would fail and a closed door would pass.
-  const Ctx door_ctx{image, p.gray_min, p.gray_max, p.min_side_px, 0};
+  const Ctx door_ctx{image, ws->range_hi, p.gray_min, p.min_side_px, 0};
   for (std::size_t k = 0; k < count; ++k) {
     if (det.door_found && !(gates[k].fitness > det.door.fitness)) continue;
     Rect r = rect_of(gates[k]);

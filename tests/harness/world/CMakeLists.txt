@@ -7,6 +7,7 @@ add_executable(world_tests
   scene_file_test.cc
   sensor_test.cc
   core_in_loop_test.cc
+  door_set_test.cc
 )
 target_compile_features(world_tests PRIVATE cxx_std_20)
 target_link_libraries(world_tests PRIVATE stereohil::world opencv_core GTest::gtest GTest::gtest_main)

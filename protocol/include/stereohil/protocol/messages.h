@@ -146,6 +146,11 @@ struct AlgorithmParams {
   // gain * (set-point - measured heading), 1/s. 2 /s damps the vehicle's 0.25 s yaw lag at
   // zeta = 0.7 (docs/DESIGN.md "Control"). Unused without a measured heading.
   float heading_gain_per_s = 2.0f;
+  // 3.3 Snake-gate, exposure-following colour range: when non-zero, the range's upper bound at a
+  // pixel is min(gray_max, gray_ratio_q8 / 256 x the local bright level: the brightest pixel within
+  // about 20 px), so the range follows auto-exposure gain and vignetting; 0 = the fixed range
+  // gray_min..gray_max (docs/DESIGN.md "Snake-gate").
+  std::uint8_t gray_ratio_q8 = 115;  // 0.45
 };
 
 struct Configure {

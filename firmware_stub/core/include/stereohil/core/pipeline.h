@@ -62,6 +62,7 @@ class Pipeline {
   GateStats gate_stats_{};
   DisparityMap disparity_{};
   StereoWorkspace stereo_ws_{};
+  GateWorkspace gate_ws_{};
   Droplet droplet_{};
   Controller control_{};
 };
@@ -77,6 +78,7 @@ struct MemoryReport {
   std::size_t prng;
   std::size_t params;
   std::size_t gate_stats;
+  std::size_t gate_workspace;  // colour-range blocks, skip areas
 };
 MemoryReport memory_report();
 

@@ -126,6 +126,7 @@ constexpr std::uint32_t kMaxPixelTests = 16000;
 struct GateStats {
   std::uint16_t samples = 0;          // samples drawn (2 PRNG draws each)
   std::uint16_t skipped_inside = 0;   // samples inside a kept gate, not searched
+  std::uint16_t skipped_filled = 0;   // in-range samples inside a filled area, not searched
   std::uint16_t searches = 0;         // in-range samples that started a snake
   std::uint16_t candidates = 0;       // searches that produced a shape with >= 2 sides
   std::uint16_t replaced = 0;         // candidates that replaced a weaker duplicate
@@ -143,17 +144,44 @@ struct GateDetection {
   GateStats stats;
 };
 
-// Runs the detector on one 128 x 96 gray image. Writes up to min(max_gates, n_max_gates) gates to
-// `gates` (in the order found, duplicates replaced in place) and returns the summary. The PRNG is
+// The exposure-following colour range (docs/DESIGN.md "Snake-gate", gray_ratio_q8) works on
+// blocks of 8 x 8 px: each block's upper bound is min(gray_max, ratio x the brightest pixel of the
+// 5 x 5 blocks around it, a 40 x 40 px neighbourhood), at least gray_min. A dark frame is dark
+// against the wall next to it, whatever the sensor's gain and the lens's fall-off at that spot;
+// a neighbourhood much wider than a frame bar keeps a bar from lowering its own bound.
+constexpr int kRangeBlockPx = 8;
+constexpr int kRangeBlockCols = kWidth / kRangeBlockPx;   // 16
+constexpr int kRangeBlockRows = kHeight / kRangeBlockPx;  // 12
+constexpr int kRangeBlocks = kRangeBlockCols * kRangeBlockRows;
+constexpr int kRangeReachBlocks = 2;  // the neighbourhood: +-2 blocks
+
+// Caller-owned working memory of one detector run (the board's Pipeline keeps one in SRAM .bss,
+// off the small stack); nothing in it carries over from one run to the next.
+struct GateWorkspace {
+  std::uint8_t range_hi[kRangeBlocks];   // upper bound of the colour range per block
+  std::uint8_t bright[kRangeBlocks];     // local bright level per block (0 with the fixed range)
+  Quad skip_quad[proto::kMaxGates];      // kept gates' skip areas (grown quads) ...
+  float skip_box[proto::kMaxGates][4];   // ... and their bounding boxes x0, x1, y0, y1
+  std::uint8_t masks[proto::kMaxGates];  // kSide* bits of each kept gate
+};
+
+// Fills ws->range_hi for `image` (detect_gates does this first): gray_max everywhere when
+// gray_ratio_q8 is 0, else the exposure-following bounds above.
+void colour_range(const std::uint8_t* image, const Params& params, GateWorkspace* ws);
+
+// Runs the detector on one 128 x 96 gray image. Writes up to n_max_gates gates to `gates`, an
+// array of proto::kMaxGates (in the order found, duplicates replaced in place), and returns the
+// summary. (Six arguments: on x86-64 a seventh, with the hidden result pointer, would go on the
+// stack as a push, which -fstack-usage reports as a dynamic frame.) The PRNG is
 // advanced by two draws per sample (it is the caller's; Pipeline::process seeds it per frame with
-// frame_seed()). Stack use about 1 KiB.
+// frame_seed()). Stack use about 0.3 KiB; the rest is in `ws`.
 GateDetection detect_gates(const std::uint8_t* image, const Params& params, Xorshift32& rng,
-                           proto::Gate* gates, std::size_t max_gates);
+                           proto::Gate* gates, GateWorkspace* ws);
 
 // Door filters alone, for tools: also reports which test failed (0 = door, 1 = sides,
-// 2 = aspect, 3 = centre line).
+// 2 = aspect, 3 = centre line). ws->range_hi must hold the image's colour range (colour_range).
 int door_filter(const std::uint8_t* image, const Params& params, const proto::Gate& gate,
-                std::uint8_t side_mask);
+                std::uint8_t side_mask, const GateWorkspace& ws);
 
 // Fills the angle fields of a gate from its pixel geometry.
 void gate_angles(proto::Gate* g);

@@ -1,0 +1,5 @@
+add_executable(doorset_tests doorset_test.cc)
+target_compile_features(doorset_tests PRIVATE cxx_std_20)
+target_link_libraries(doorset_tests PRIVATE stereohil_doorset stereohil_core_clock_fake GTest::gtest GTest::gtest_main)
+stereohil_host_warnings(doorset_tests)
+gtest_discover_tests(doorset_tests DISCOVERY_TIMEOUT 60)
