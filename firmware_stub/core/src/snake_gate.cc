@@ -5,6 +5,8 @@
 namespace stereohil::core {
 namespace {
 
+// foreign_bottom: first sample this far (px) beyond a bottom corner, then +2 and +4.
+constexpr int kForeignReach = 7;
 // A bar wider than this, measured across a side, is a filled area rather than a frame line.
 constexpr int kMaxBarWidth = 12;
 // A sample with in-range pixels this far away on all four sides lies inside a filled area (no
@@ -432,7 +434,26 @@ Rect rect_of(const proto::Gate& g) {
   return r;
 }
 
+// A bottom side that is not the frame's own: the line it lies on goes on past a bottom corner on
+// either side (kForeignReach, +2 and +4 px beyond it, all in range), as the top edge of a dark box
+// in front of the door or a dark skirting board does. A window's or a picture's bottom bar ends
+// at its corners (unless something dark stands right beside it: the trade this rule makes).
+bool foreign_bottom(const Ctx& c, const Rect& r) {
+  for (int side = -1; side <= 1; side += 2) {
+    int hits = 0;
+    for (int k = 0; k < 3; ++k) {
+      const float u = static_cast<float>(side) * (r.hw + static_cast<float>(kForeignReach + 2 * k));
+      if (in_at(c, rect_point(r, u, r.hh))) ++hits;
+    }
+    if (hits == 3) return true;
+  }
+  return false;
+}
+
 int door_test(const Ctx& c, const Params& p, const Rect& r, std::uint8_t mask) {
+  if (p.door_sides == 3 && mask == (kSideTop | kSideBottom | kSideLeft | kSideRight) && foreign_bottom(c, r)) {
+    mask = static_cast<std::uint8_t>(mask & ~kSideBottom);
+  }
   int sides = 0;
   for (int s = 0; s < 4; ++s) sides += (mask >> s) & 1;
   if (sides != p.door_sides) return 1;
