@@ -165,6 +165,26 @@ TEST(SnakeGate, FourSidedWindowIsNotADoor) {
   EXPECT_FALSE(r.det.door_found);
 }
 
+TEST(SnakeGate, DarkBoxInFrontOfTheDoorIsNotItsBottomSide) {
+  // A dark box hides the lower part of the left post: its top edge runs from past the left post
+  // into the opening and closes the frame as a fourth side. Its line goes on past the corner, so
+  // it is not the frame's own bottom bar: still a door, centred within the visible frame.
+  Image im = door_image();
+  testing::fill(im, 24, 64, 66, 95, 45);
+  const Detection r = run(im);
+  print("occluded door", r);
+  ASSERT_TRUE(r.det.door_found);
+  EXPECT_NEAR(r.det.door.cx, 59.5f, 1.5f);
+  EXPECT_GE(r.det.door.cy, 21.5f);
+  EXPECT_LE(r.det.door.cy, 85.0f);
+  // A window's bottom bar ends at its corners: not a door (as FourSidedWindowIsNotADoor).
+  Image w = testing::wall(23);
+  FrameSides s;
+  s.bottom = true;
+  testing::frame(w, 40, 20, 79, 85, 4, 40, s);
+  EXPECT_FALSE(run(w).det.door_found);
+}
+
 TEST(SnakeGate, HorizontalSideAtTheBottomIsNotADoor) {
   Image im = testing::wall(29);
   FrameSides s;

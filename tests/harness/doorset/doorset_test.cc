@@ -33,7 +33,7 @@ TEST(DoorSet, DetectorFindsDoorsWithoutFalseOnes) {
     std::printf("  %-13s recall %s false %s\n", c["condition"].get<std::string>().c_str(), c["recall"].dump().c_str(),
                 c["false_doors"].dump().c_str());
   }
-  EXPECT_GE(s["door_images"]["recall"].get<double>(), 0.80);
+  EXPECT_GE(s["door_images"]["recall"].get<double>(), 0.85);
   EXPECT_LE(s["overall"]["false_door_rate"].get<double>(), 0.02);
   // The easy views: every door, within a pixel.
   const nlohmann::json& clean = condition(s, "clean");
@@ -41,7 +41,9 @@ TEST(DoorSet, DetectorFindsDoorsWithoutFalseOnes) {
   EXPECT_LE(clean["centre_error_px"]["p95"].get<double>(), 1.0);
   EXPECT_EQ(condition(s, "texture-poor")["recall"].get<double>(), 1.0);
   EXPECT_GE(condition(s, "exposure")["recall"].get<double>(), 0.9);
-  EXPECT_GE(condition(s, "combined")["recall"].get<double>(), 0.7);
+  EXPECT_GE(condition(s, "combined")["recall"].get<double>(), 0.75);
+  EXPECT_GE(condition(s, "occluded")["recall"].get<double>(), 0.9);
+  EXPECT_GE(condition(s, "clutter")["recall"].get<double>(), 0.8);
   // Nothing that is not a door becomes one: windows, pictures, closed doors, U shapes.
   for (const char* name : {"window", "picture", "closed-door", "u-shape", "blank-wall", "clutter-only"}) {
     EXPECT_LE(condition(s, name)["false_doors"].get<int>(), 0) << name;

@@ -31,7 +31,8 @@
 // is. The secondary offset is therefore always tried + before -.
 //
 // Door (§3.4): sides == door_sides, no bottom side unless door_sides == 4 (for 3: exactly the two
-// posts and the top), half_height >= door_aspect_min * half_width, and along neither centre line of
+// posts and the top; a bottom side whose line runs on past a bottom corner, the top of a dark box
+// in front of the door or a skirting board, is not the frame's and is dropped first), half_height >= door_aspect_min * half_width, and along neither centre line of
 // the opening (inside the bars) more than door_centerline_max of the pixels in range. The door is
 // the fittest gate that passes.
 //
