@@ -170,7 +170,8 @@ const ClosedLoopFrame& ClosedLoopWorld::render() {
     current_.reset_board = attempt_start_ && attempt_ > 0;
     current_.held = held_;
     current_.imu_heading_rad = vehicle_->imu_heading();
-    current_.frame = renderer_->render_frame(vehicle_->pose(), frame_, moving_ ? &previous_pose_ : nullptr);
+    const Pose reference = vehicle_->motion_reference();
+    current_.frame = renderer_->render_frame(vehicle_->pose(), frame_, moving_ ? &reference : nullptr);
     rendered_ = true;
   }
   return current_;
@@ -217,7 +218,6 @@ void ClosedLoopWorld::step(const proto::Result* r) {
   trajectory_.push_back(tp);
 
   const Vec3 a = vehicle_->state().position;
-  previous_pose_ = vehicle_->pose();
   vehicle_->step();
   moving_ = true;
   flight_s_ += dt;

@@ -109,6 +109,19 @@ Pose Vehicle::pose() const {
   return p;
 }
 
+Pose Vehicle::motion_reference() const {
+  const double t = params_.frame_period_s;
+  const double w = kTwoPi * params_.flap_frequency_hz;
+  const double flap_rate = w * std::cos(state_.flap_phase);  // d/dt sin(phase)
+  Pose p = pose();
+  p.position.x -= (state_.speed_mps * std::cos(state_.yaw) + state_.draught_velocity.x) * t;
+  p.position.y -= (state_.speed_mps * std::sin(state_.yaw) + state_.draught_velocity.y) * t;
+  p.position.z -= params_.flap_heave_m * flap_rate * t;
+  p.yaw -= (state_.yaw_rate + state_.draught_yaw_rate) * t;
+  p.pitch -= params_.flap_pitch_rad * flap_rate * t;
+  return p;
+}
+
 std::optional<Contact> collision(const Scene& scene, Vec3 p, double radius) {
   const Contact c = scene.nearest(p);
   if (c.distance < radius) return c;

@@ -199,6 +199,31 @@ TEST(VehicleFlight, FlappingPitchesAndHeavesTheCamera) {
   EXPECT_DOUBLE_EQ(v.state().position.z, 1.0) << "heave moves the camera, not the body";
 }
 
+TEST(VehicleFlight, TheMotionReferenceFollowsTheInstantaneousRates) {
+  // The blur's reference pose is one frame period back along the rates of this instant: its
+  // pitch difference is the flap's pitch rate times the period, which the true pose one frame
+  // earlier (about half a flap away) does not give.
+  VehicleParams p = calm();
+  p.flap_pitch_rad = 0.02;
+  p.flap_heave_m = 0.005;
+  Vehicle v(p, test::camera_at(0, 0, 0.3), 5);
+  v.command(1.0);
+  const double t = p.frame_period_s, w = 2 * 3.14159265358979 * p.flap_frequency_hz;
+  int differs = 0;
+  for (int i = 0; i < 52; ++i) {
+    const Pose before = v.pose();
+    v.step();
+    const Pose now = v.pose(), ref = v.motion_reference();
+    const double rate = p.flap_pitch_rad * w * std::cos(v.state().flap_phase);
+    EXPECT_NEAR(now.pitch - ref.pitch, rate * t, 1e-12);
+    EXPECT_NEAR(now.yaw - ref.yaw, v.state().yaw_rate * t, 1e-12);
+    EXPECT_NEAR(std::hypot(now.position.x - ref.position.x, now.position.y - ref.position.y), p.speed_mps * t, 1e-9);
+    EXPECT_DOUBLE_EQ(now.roll, ref.roll);
+    if (std::fabs((now.pitch - before.pitch) - rate * t) > 0.005) ++differs;
+  }
+  EXPECT_GT(differs, 20) << "the true earlier pose is no stand-in for the rates at 12 Hz flapping";
+}
+
 TEST(VehicleFlight, TheIdealImuIsTheTruthDraughtsIncluded) {
   VehicleParams p = VehicleParams::ideal();  // draughts on
   Vehicle v(p, test::camera_at(0, 0, 0.3), 5);

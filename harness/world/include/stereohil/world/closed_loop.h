@@ -185,9 +185,8 @@ class ClosedLoopWorld {
   double flight_s_ = 0;
   AttemptRecord rec_;
   int pending_passage_ = -1;  // frame index of a door plane just crossed inside its opening
-  // The camera pose one frame period before the current one, for the motion blur; only while
-  // the vehicle flies (held in the hand or just re-launched, the camera is still).
-  Pose previous_pose_;
+  // Motion blur (from Vehicle::motion_reference) only while the vehicle flies: held in the hand
+  // or just re-launched, the camera is still.
   bool moving_ = false;
   int last_room_ = 0;
 };

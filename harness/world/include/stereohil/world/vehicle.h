@@ -86,6 +86,12 @@ class Vehicle {
   const VehicleParams& params() const { return params_; }
   // Camera (left) pose: position (heave included), yaw, flapping pitch, bank angle.
   Pose pose() const;
+  // pose() moved back by one frame period along the instantaneous rates (velocity, yaw rate,
+  // flapping pitch and heave rates; the bank held): what the renderer's motion blur takes the
+  // image motion over the exposure from (Renderer::render's `previous`). The true pose a period
+  // earlier would not do: at 12 Hz flapping a 26 Hz frame period is about half a flap, so the
+  // difference would give the flap's blur the wrong size and sign.
+  Pose motion_reference() const;
   // What the autopilot's IMU says the heading is (drifts away from state().yaw).
   double imu_heading() const { return state_.imu_heading; }
 
