@@ -7,6 +7,9 @@
 #include <utility>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "stereohil/core/params.h"
 #include "stereohil/report/report.h"
 #include "stereohil/run/run.h"
 #include "stereohil/session/records.h"
@@ -112,6 +115,11 @@ struct VisionArgs {
   std::string truth;  // stereo: disparity truth, 16-bit gray PNG, value / 256 = px, 0 = unknown
   bool json = false;
 };
+
+// The vision commands' shared pieces (vision_command.cc): a gate as JSON (the `vision gates`
+// keys), and --config FILE (or the defaults) checked by the core's own validation.
+nlohmann::json gate_json(const proto::Gate& g);
+core::Params load_params(const std::string& config);
 
 struct DoorsetArgs {
   std::uint32_t seed = 1;

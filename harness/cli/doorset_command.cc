@@ -12,15 +12,9 @@
 #include "cli.h"
 #include "stereohil/board_spec.h"
 #include "stereohil/doorset/doorset.h"
-#include "stereohil/protocol_json/protocol_json.h"
 
 namespace stereohil::cli {
 namespace {
-
-nlohmann::json gate_brief(const proto::Gate& g) {
-  return {{"cx", g.cx}, {"cy", g.cy}, {"half_width", g.half_width}, {"half_height", g.half_height},
-          {"theta", g.theta}, {"fitness", g.fitness}, {"sides", g.sides}};
-}
 
 void write_set(const std::string& dir, const std::vector<world::DoorSetItem>& set,
                const std::vector<doorset::ItemResult>& results, std::uint32_t seed) {
@@ -43,7 +37,7 @@ void write_set(const std::string& dir, const std::vector<world::DoorSetItem>& se
                      {"right", it.id + "-right.png"},
                      {"doors", doors},
                      {"drawn", it.drawn},
-                     {"detected", {{"door", res.reported ? gate_brief(res.door) : nlohmann::json(nullptr)},
+                     {"detected", {{"door", res.reported ? gate_json(res.door) : nlohmann::json(nullptr)},
                                    {"true_positive", res.true_positive},
                                    {"false_door", res.false_door},
                                    {"gates", res.gates},
@@ -60,15 +54,7 @@ std::string px(const nlohmann::json& v) { return v.is_null() ? "  - " : fmt::for
 }  // namespace
 
 int vision_doorset_command(const DoorsetArgs& a) {
-  core::Params params;
-  if (!a.config.empty()) {
-    try {
-      params = protocol_json::load_params_file(a.config);
-    } catch (const protocol_json::ConfigError& e) {
-      throw InputError(e.what());
-    }
-  }
-  if (core::validate(params) != proto::Status::kOk) throw InputError(a.config + ": the core refuses these parameters");
+  const core::Params params = load_params(a.config);
   const std::vector<world::DoorSetItem> set = world::make_door_set(a.seed, a.per_condition);
   const std::vector<doorset::ItemResult> results = doorset::evaluate(set, params);
   if (!a.out.empty()) write_set(a.out, set, results, a.seed);

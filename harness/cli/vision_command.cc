@@ -96,6 +96,8 @@ std::vector<std::uint16_t> load_truth(const std::string& path) {
   }
 }
 
+}  // namespace
+
 nlohmann::json gate_json(const proto::Gate& g) {
   return {{"cx", g.cx},
           {"cy", g.cy},
@@ -123,8 +125,6 @@ core::Params load_params(const std::string& config) {
   if (core::validate(p) != proto::Status::kOk) throw InputError(config + ": the core refuses these parameters");
   return p;
 }
-
-}  // namespace
 
 int vision_stereo_command(const VisionArgs& a) {
   const std::string& out = a.out;

@@ -209,7 +209,6 @@ DoorSetItem make_door_set_item(std::uint32_t seed, std::size_t condition, int k)
     drawn["view_angle_deg"] = angle * 180.0 / kPi;
     drawn["bar_px"] = bar_px;
     drawn["bar_m"] = bar;
-    double z_top = 2.1;  // top of what must be in view
     double span0 = cs, span1 = cs;  // outer extent along the wall, for clutter
     if (cname == "window") {
       const double w = r.uniform(0.8, 1.4), h = r.uniform(0.9, 1.3), sill = r.uniform(0.8, 1.0);
@@ -240,10 +239,8 @@ DoorSetItem make_door_set_item(std::uint32_t seed, std::size_t condition, int k)
       if (cname == "closed-door") scene.add_closed_door(wall, cs, w, h, bar, "closed door");
       else scene.add_open_door(wall, cs, w, h, bar, "door");
       drawn["object"] = {{"kind", cname == "closed-door" ? "closed door" : "open door"}, {"width_m", w}, {"height_m", h}};
-      z_top = h + bar;
       span0 = cs - 0.5 * w - bar, span1 = cs + 0.5 * w + bar;
     }
-    (void)z_top;
     int clutter = draw_int(r, l.clutter_lo, l.clutter_hi);
     if (cname == "clutter-only") clutter = draw_int(r, 2, 4);
     add_clutter(scene, mat, wall, span0, span1, clutter, r, &drawn);

@@ -210,3 +210,50 @@ TEST_F(Vision, ColourImagesAreConvertedToGray) {
 }
 
 }  // namespace
+
+namespace {
+
+// `vision doorset`: the whole path from the generated set to the report and the written files.
+TEST_F(Vision, DoorsetReportsEveryConditionAndWritesTheSet) {
+  const auto out = dir_ / "set";
+  const auto r = vision({"doorset", "--per-condition", "1", "--json", "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  // 17 conditions, one image each, three of "combined".
+  EXPECT_EQ(j["overall"]["images"], 19);
+  EXPECT_EQ(j["conditions"].size(), 17u);
+  EXPECT_EQ(j["door_images"]["images"], 13);
+  EXPECT_TRUE(j["non_door_images"]["recall"].is_null()) << "no doors: no recall, not a made-up 0";
+  std::ifstream in(out / "labels.json");
+  ASSERT_TRUE(in.good());
+  const auto labels = nlohmann::json::parse(in);
+  ASSERT_EQ(labels["items"].size(), 19u);
+  for (const auto& it : labels["items"]) {
+    const cv::Mat left = cv::imread((out / it["left"].get<std::string>()).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(left.type(), CV_8UC1) << it["id"];
+    EXPECT_EQ(left.cols, 128);
+    EXPECT_EQ(left.rows, 96);
+    EXPECT_EQ(it["doors"].size(), it["condition"] == "window" || it["condition"] == "picture" ||
+                                          it["condition"] == "closed-door" || it["condition"] == "u-shape" ||
+                                          it["condition"] == "blank-wall" || it["condition"] == "clutter-only"
+                                      ? 0u
+                                      : 1u)
+        << it["id"];
+  }
+  // The same seed gives the same report.
+  const auto again = vision({"doorset", "--per-condition", "1", "--json"});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(nlohmann::json::parse(again.out)["overall"], j["overall"]);
+}
+
+TEST_F(Vision, DoorsetRefusesBadInputWithAReason) {
+  const auto zero = vision({"doorset", "--per-condition", "0"});
+  EXPECT_EQ(zero.exit_code, 2);
+  const auto cfg = dir_ / "bad.json";
+  std::ofstream(cfg) << "{\"gray_ratio_q8\": 300}";
+  const auto bad = vision({"doorset", "--config", cfg.string()});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("gray_ratio_q8"), std::string::npos) << bad.err;
+}
+
+}  // namespace
