@@ -2,7 +2,9 @@
 //
 // Coordinates: pixels, origin at the top-left pixel centre, x right, y down.
 //
-// One search from a random in-range sample:
+// The colour range is gray_min..gray_max, or with gray_ratio_q8 != 0 follows the image per 8 x 8
+// block (colour_range, below). One search from a random in-range sample (none from a sample with
+// in-range pixels 7 px away on all four sides: it lies inside a filled area):
 //  1. snake along the first side (vertical first; if that side or anything after it fails, the
 //     same sample is retried with a horizontal first side) to both extremities;
 //  2. from both extremities snake perpendicular, both ways; the way with the longer reach is the
@@ -25,16 +27,18 @@
 // corners in TL, TR, BR, BL order, a proper convex-polygon test) are skipped without a search.
 //
 // Snake neighbour order (docs/DESIGN.md "Snake-gate"), going up (dy < 0):
-//   (0,-1), (0,-2), (+1,-1), (-1,-1), (+1,-2), (-1,-2), (+2,-2), (-2,-2)
+//   (0,-1), (0,-2), (+1,-1), (-1,-1), (+1,-2), (-1,-2), (+2,-2), (-2,-2), then the straight
+//   jumps (0,-3), (0,-4) over the gaps of thin or blurred bars
 // going down: the same with dy negated; going left/right: the up/down lists transposed
 // ((dx,dy) -> (dy,dx)). The first in-range, in-image neighbour is taken; the snake stops when none
 // is. The secondary offset is therefore always tried + before -.
 //
 // Door (§3.4): sides == door_sides, no bottom side unless door_sides == 4 (for 3: exactly the two
 // posts and the top; a bottom side whose line runs on past a bottom corner, the top of a dark box
-// in front of the door or a skirting board, is not the frame's and is dropped first), half_height >= door_aspect_min * half_width, and along neither centre line of
-// the opening (inside the bars) more than door_centerline_max of the pixels in range. The door is
-// the fittest gate that passes.
+// in front of the door or a skirting board, is not the frame's and is dropped first),
+// half_height >= door_aspect_min * half_width, and along neither centre line of the opening
+// (inside the bars) more than door_centerline_max of the pixels in range. The door is the fittest
+// gate that passes.
 //
 // Angles: bearing = (cx - 64) / 128 * FOVx (positive = right of the image centre), elevation =
 // -(cy - 48) / 96 * FOVy (positive = up), width_rad = 2 * half_width / 128 * FOVx, height_rad =
