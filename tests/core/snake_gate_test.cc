@@ -497,6 +497,23 @@ TEST(SnakeGate, NeighbourOrderFollowsSpec) {
     EXPECT_EQ(e.y, 60);
   }
   {
+    Image im = fresh();  // last, a bar straddling two columns: the pair as dark as one bar pixel
+    for (int y = 44; y <= 60; ++y) im.at(60, y) = 40;
+    for (int y = 50; y <= 55; ++y) {  // longer than the jumps bridge
+      im.at(59, y) = 200;
+      im.at(60, y) = 120;  // each half covered: 200 - 0.5 * 160, out of the range 5..108
+      im.at(61, y) = 125;
+      im.at(62, y) = 200;
+    }
+    const PointI e = snake_end(im.data(), lo, hi, 60, 60, SnakeDir::kUp);
+    EXPECT_EQ(e.x, 60);
+    EXPECT_EQ(e.y, 44);
+    // The same pair between flanks hardly brighter (a wall's texture): not a line.
+    for (int y = 50; y <= 55; ++y) im.at(59, y) = im.at(62, y) = 128;
+    const PointI w = snake_end(im.data(), lo, hi, 60, 60, SnakeDir::kUp);
+    EXPECT_EQ(w.y, 56);
+  }
+  {
     Image im = fresh();  // stops at the image border
     for (int y = 0; y <= 10; ++y) im.at(5, y) = 40;
     const PointI e = snake_end(im.data(), lo, hi, 5, 10, SnakeDir::kUp);

@@ -81,6 +81,22 @@ struct Ctx {
     const unsigned bound = hi[(y / kRangeBlockPx) * kRangeBlockCols + x / kRangeBlockPx];
     return static_cast<unsigned>(img[y * kWidth + x] - lo) <= bound - lo;
   }
+  // A bar about 1 px wide straddling two pixels, (x, y) and the next one across the bar (ax, ay):
+  // each is only partly covered and lighter than the range, but together they are as dark, below
+  // the background on either side of the pair, as one in-range pixel: (b - v0) + (b - v1) >=
+  // b - bound, b the darker of the two flanking pixels. A wall's texture has flanks like itself
+  // and fails; the flanks, not the block's bright level, are the background. Counts 1 test.
+  bool in_pair(int x, int y, int ax, int ay) const {
+    if (tests >= budget) return false;
+    ++tests;
+    const int x0 = x - ax, y0 = y - ay, x3 = x + 2 * ax, y3 = y + 2 * ay;
+    if (x0 < 0 || y0 < 0 || x3 >= kWidth || y3 >= kHeight || x < 0 || y < 0) return false;
+    const int v0 = img[y * kWidth + x], v1 = img[(y + ay) * kWidth + (x + ax)];
+    const int f0 = img[y0 * kWidth + x0], f1 = img[y3 * kWidth + x3];
+    const int b = f0 < f1 ? f0 : f1;
+    const int bound = hi[(y / kRangeBlockPx) * kRangeBlockCols + x / kRangeBlockPx];
+    return v0 >= lo && v1 >= lo && v0 + v1 <= b + bound;
+  }
 };
 
 Pt snake(const Ctx& c, Pt p, Dir d) {
@@ -88,9 +104,26 @@ Pt snake(const Ctx& c, Pt p, Dir d) {
   for (;;) {
     int i = 0;
     while (i < kSnakeSteps && !c.in(p.x + o[i].x, p.y + o[i].y)) ++i;
-    if (i == kSnakeSteps) return p;
-    p.x += o[i].x;
-    p.y += o[i].y;
+    if (i < kSnakeSteps) {
+      p.x += o[i].x;
+      p.y += o[i].y;
+      continue;
+    }
+    // Last, one step straight ahead onto a straddled pair (Ctx::in_pair), on either side across
+    // the direction; the snake goes on at the darker pixel of the pair.
+    const int qx = p.x + o[0].x, qy = p.y + o[0].y;
+    const int ax = o[0].y != 0 ? 1 : 0, ay = o[0].x != 0 ? 1 : 0;
+    if (c.in_pair(qx, qy, ax, ay)) {
+      const bool second = c.img[(qy + ay) * kWidth + qx + ax] < c.img[qy * kWidth + qx];
+      p.x = second ? qx + ax : qx;
+      p.y = second ? qy + ay : qy;
+    } else if (c.in_pair(qx - ax, qy - ay, ax, ay)) {
+      const bool first = c.img[(qy - ay) * kWidth + qx - ax] < c.img[qy * kWidth + qx];
+      p.x = first ? qx - ax : qx;
+      p.y = first ? qy - ay : qy;
+    } else {
+      return p;
+    }
   }
 }
 

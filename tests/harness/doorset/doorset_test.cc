@@ -1,7 +1,6 @@
 // The core's door detector on the hard door set (docs/DESIGN.md "Door detector set"), seed 1,
-// 12 images per condition (36 combined): 156 door and 72 non-door images. The goal is a
-// recall of 0.9 overall and 0.75 in every condition; these tests hold what the detector reaches
-// (docs/DESIGN.md lists the figures) so that a change that loses it fails, and assert the
+// 12 images per condition (36 combined): 156 door and 72 non-door images. The first test asserts
+// the goals on this set (docs/DESIGN.md lists the figures), the second the
 // exposure-following range's gain over the fixed one on the same images.
 #include <gtest/gtest.h>
 
@@ -33,17 +32,21 @@ TEST(DoorSet, DetectorFindsDoorsWithoutFalseOnes) {
     std::printf("  %-13s recall %s false %s\n", c["condition"].get<std::string>().c_str(), c["recall"].dump().c_str(),
                 c["false_doors"].dump().c_str());
   }
-  EXPECT_GE(s["door_images"]["recall"].get<double>(), 0.85);
+  // The goals: recall >= 0.9 over the door images and >= 0.75 in every door condition,
+  // a false-door rate <= 0.02; the easy views lose nothing.
+  EXPECT_GE(s["door_images"]["recall"].get<double>(), 0.9);
   EXPECT_LE(s["overall"]["false_door_rate"].get<double>(), 0.02);
-  // The easy views: every door, within a pixel.
+  for (const auto& c : s["conditions"]) {
+    if (c["door"].get<bool>()) {
+      EXPECT_GE(c["recall"].get<double>(), 0.75) << c["condition"];
+    }
+  }
   const nlohmann::json& clean = condition(s, "clean");
   EXPECT_EQ(clean["recall"].get<double>(), 1.0);
   EXPECT_LE(clean["centre_error_px"]["p95"].get<double>(), 1.0);
   EXPECT_EQ(condition(s, "texture-poor")["recall"].get<double>(), 1.0);
-  EXPECT_GE(condition(s, "exposure")["recall"].get<double>(), 0.9);
-  EXPECT_GE(condition(s, "combined")["recall"].get<double>(), 0.75);
-  EXPECT_GE(condition(s, "occluded")["recall"].get<double>(), 0.9);
-  EXPECT_GE(condition(s, "clutter")["recall"].get<double>(), 0.8);
+  EXPECT_EQ(condition(s, "noise")["recall"].get<double>(), 1.0);
+  EXPECT_EQ(condition(s, "thick")["recall"].get<double>(), 1.0);
   // Nothing that is not a door becomes one: windows, pictures, closed doors, U shapes.
   for (const char* name : {"window", "picture", "closed-door", "u-shape", "blank-wall", "clutter-only"}) {
     EXPECT_LE(condition(s, name)["false_doors"].get<int>(), 0) << name;

@@ -28,7 +28,8 @@
 //
 // Snake neighbour order (docs/DESIGN.md "Snake-gate"), going up (dy < 0):
 //   (0,-1), (0,-2), (+1,-1), (-1,-1), (+1,-2), (-1,-2), (+2,-2), (-2,-2), then the straight
-//   jumps (0,-3), (0,-4) over the gaps of thin or blurred bars
+//   jumps (0,-3), (0,-4) over the gaps of thin or blurred bars, then a straddled pair one step
+//   straight ahead (two half-covered pixels as dark below their flanks as one in-range pixel)
 // going down: the same with dy negated; going left/right: the up/down lists transposed
 // ((dx,dy) -> (dy,dx)). The first in-range, in-image neighbour is taken; the snake stops when none
 // is. The secondary offset is therefore always tried + before -.
