@@ -96,6 +96,10 @@ test('the dashboard follows a live run to its end', { timeout: 120000 }, async (
     await page.waitForFunction((n) => window.stereohil.charts.latency.data[0].length === n, frames, { timeout: 10000 });
     assert.equal(await page.evaluate(() => window.stereohil.lastStatus), 'completed');
     assert.equal(await page.textContent(`tr[data-job="${id}"] td.status`), 'completed');
+    // The counter is written by the throttled redraw (250 ms), the chart's arrays grow with every
+    // frame: wait for the last redraw rather than read the counter the moment the arrays are full.
+    await page.waitForFunction((n) => document.getElementById('live-frames').textContent === String(n), frames,
+                               { timeout: 10000 });
     assert.equal(await page.textContent('#live-frames'), String(frames));
     const stageSeries = await page.evaluate(() => window.stereohil.charts.stages.data[1].filter((v) => v > 0).length);
     assert.equal(stageSeries, frames, 'every frame has its stereo stage time');
