@@ -573,10 +573,7 @@ void block_max_filter(const std::uint8_t* in, std::uint8_t* out, int lines, int 
 void colour_range(const std::uint8_t* image, const Params& p, GateWorkspace* ws) {
   std::uint8_t* const hi = ws->range_hi;
   if (p.gray_ratio_q8 == 0) {
-    for (int i = 0; i < kRangeBlocks; ++i) {
-      hi[i] = p.gray_max;
-      ws->bright[i] = 0;
-    }
+    for (int i = 0; i < kRangeBlocks; ++i) hi[i] = p.gray_max;
     return;
   }
   // Block maxima, row by row (one pass over the image in memory order).

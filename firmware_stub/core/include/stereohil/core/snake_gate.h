@@ -165,7 +165,7 @@ constexpr int kRangeReachBlocks = 2;  // the neighbourhood: +-2 blocks
 // off the small stack); nothing in it carries over from one run to the next.
 struct GateWorkspace {
   std::uint8_t range_hi[kRangeBlocks];   // upper bound of the colour range per block
-  std::uint8_t bright[kRangeBlocks];     // local bright level per block (0 with the fixed range)
+  std::uint8_t bright[kRangeBlocks];     // colour_range's scratch: block maxima, then bright levels
   Quad skip_quad[proto::kMaxGates];      // kept gates' skip areas (grown quads) ...
   float skip_box[proto::kMaxGates][4];   // ... and their bounding boxes x0, x1, y0, y1
   std::uint8_t masks[proto::kMaxGates];  // kSide* bits of each kept gate
