@@ -6,74 +6,164 @@
 #include <limits>
 #include <stdexcept>
 
+#include "render_kernel.h"
 #include "sensor_stage.h"
 #include "texture.h"
 
 namespace stereohil::world {
 namespace {
 
+using detail::kNoHit;
+using detail::KDecal;
+using detail::KMaterial;
+using detail::KPanel;
+using detail::KRect;
+using detail::KView;
+using detail::Rays;
+
 constexpr int kTile = 16;  // screen tiles of 16 x 16 px hold the panels that may cover them
-constexpr std::uint32_t kNoHit = 0xFFFFFFFFu;
+constexpr double kDecalCellM = 0.2;  // decal grid cells (resolve()): about a door post's width
+constexpr std::size_t kDecalGridFrom = 6;  // decals on a panel from which the grid pays
 constexpr float kSub[4][2] = {{-0.25f, -0.25f}, {0.25f, -0.25f}, {-0.25f, 0.25f}, {0.25f, 0.25f}};
 
-struct CRect {
-  float s0, t0, s1, t1;
-};
-
-struct CDecal {
-  CRect r;
-  int material;
-};
-
-struct CMaterial {
-  float lo, range, inv_scale;
-  const detail::TextureTile* tex;
-};
-
-// A panel in float, with its holes and decals as index ranges.
-struct CPanel {
-  float w, h;
-  float tex_s, tex_t, shade, gain;
-  int material;
-  int hole_begin, hole_end, decal_begin, decal_end;
-};
-
-// Per camera and frame: the panel's plane equations as linear functions of the pixel (u, v).
-// With dir(u, v) = F + (u - cx) / f * R + (v - cy) / f * D (unit depth), n.dir = N0 + Nu u + Nv v
-// and likewise for the two in-plane axes; cn, cs, ct are the camera centre's panel coordinates.
-struct CView {
-  float N0, Nu, Nv, A0, Au, Av, B0, Bu, Bv;
-  float cn, cs, ct;
-  float zmin;  // nearest depth of the panel's visible part: rays that already hit closer stop
-};
-
-struct RayHit {
-  float t;
-  float s, r;
-  float nd;
-  std::uint32_t panel;
+// Storage behind a Rays view.
+struct RayStore {
+  std::vector<float> u, v, t, s, r, nd;
+  std::vector<std::uint32_t> panel;
+  std::vector<std::int32_t> material;
+  void resize(std::size_t n) {
+    for (auto* a : {&u, &v, &t, &s, &r, &nd}) a->resize(n);
+    panel.resize(n);
+    material.resize(n);
+  }
+  Rays rays() {
+    return {u.data(), v.data(), t.data(), s.data(), r.data(), nd.data(), panel.data(), material.data()};
+  }
 };
 
 }  // namespace
 
+namespace detail {
+
+void trace_portable(const RenderTables& k, const std::uint16_t* list, std::size_t list_n,
+                    const Rays& rays, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const float u = rays.u[i], v = rays.v[i];
+    float best = std::numeric_limits<float>::infinity();
+    std::uint32_t hit = kNoHit;
+    for (std::size_t j = 0; j < list_n; ++j) {
+      const std::uint16_t pi = list[j];
+      const KView& q = k.view[pi];
+      if (q.zmin >= best) break;
+      const float nd = q.N0 + q.Nu * u + q.Nv * v;
+      // A hit needs the ray to run towards the plane: nd and cn of opposite sign.
+      if (!(q.cn * nd < 0.0f)) continue;
+      const float t = -q.cn / nd;
+      if (t >= best) continue;
+      const KPanel& p = k.panels[pi];
+      const float s = q.cs + t * (q.A0 + q.Au * u + q.Av * v);
+      if (s < 0.0f || s > p.w) continue;
+      const float r = q.ct + t * (q.B0 + q.Bu * u + q.Bv * v);
+      if (r < 0.0f || r > p.h) continue;
+      bool in_hole = false;
+      for (int h = p.hole_begin; h < p.hole_end; ++h) {
+        const KRect& c = k.holes[h];
+        if (s >= c.s0 && s <= c.s1 && r >= c.t0 && r <= c.t1) {
+          in_hole = true;
+          break;
+        }
+      }
+      if (in_hole) continue;
+      best = t;
+      rays.t[i] = t;
+      rays.s[i] = s;
+      rays.r[i] = r;
+      rays.nd[i] = nd;
+      hit = pi;
+    }
+    rays.panel[i] = hit;
+    if (hit == kNoHit) rays.t[i] = rays.s[i] = rays.r[i] = rays.nd[i] = 0.0f;
+  }
+}
+
+void shade_portable(const RenderTables& k, const Rays& rays, std::size_t n, float* out) {
+  const TextureTile* const* tiles = k.tiles;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (rays.panel[i] == kNoHit) {
+      out[i] = k.background;
+      continue;
+    }
+    const KPanel& p = k.panels[rays.panel[i]];
+    const KMaterial& m = k.materials[rays.material[i]];
+    // Pixel footprint on the surface: distance / f, stretched by 1/sqrt(cos(incidence)) (the
+    // geometric mean of the two axes of the footprint's ellipse, a compromise between blur and
+    // aliasing). With |dir| = L: distance = t L, cos = |nd| / L, so footprint = t L^1.5 / (f
+    // sqrt|nd|). The LOD needs only a rough value: one Newton step of the bit-trick inverse
+    // square root is plenty.
+    const float x = (rays.u[i] - k.cx) * k.inv_f, y = (rays.v[i] - k.cy) * k.inv_f;
+    const float len = 1.0f + 0.5f * (x * x + y * y);  // L = sqrt(1 + x^2 + y^2) within 2 %
+    const float q = std::max(std::fabs(rays.nd[i]), 0.02f) / len;  // cos(incidence)
+    std::uint32_t bits;
+    std::memcpy(&bits, &q, sizeof bits);
+    bits = 0x5F3759DFu - (bits >> 1);
+    float rs;
+    std::memcpy(&rs, &bits, sizeof rs);
+    rs *= 1.5f - 0.5f * q * rs * rs;  // 1 / sqrt(cos)
+    const float footprint = rays.t[i] * len * rs * k.inv_f;
+    const float tv = tiles[m.tile]->sample(rays.s[i] * m.inv_scale + p.tex_s,
+                                           rays.r[i] * m.inv_scale + p.tex_t,
+                                           footprint * m.inv_scale);
+    out[i] = (m.lo + m.range * tv) * p.gain + p.shade;
+  }
+}
+
+}  // namespace detail
+
 struct Renderer::Impl {
-  std::vector<CPanel> panels;
-  std::vector<CRect> holes;
-  std::vector<CDecal> decals;
-  std::vector<CMaterial> materials;
-  std::vector<CView> view;
+  std::vector<KPanel> panels;
+  std::vector<KRect> holes;
+  std::vector<KDecal> decals;
+  std::vector<KMaterial> materials;
+  std::vector<KView> view;
   std::vector<std::vector<std::uint16_t>> tiles;
   std::vector<std::uint32_t> ids;
   std::vector<float> values, depth, blurred;
   std::vector<float> vignetting;  // empty: none
   std::vector<std::uint8_t> marks;
+  // Primary rays of the whole view, tile by tile: tile k's pixels are [tile_first[k],
+  // tile_first[k + 1]), pixel_of maps them to row-major indices. Then the supersample rays.
+  RayStore primary, sub;
+  // Panels with many decals find a point's decal through a grid of cells about kDecalCellM wide:
+  // panel: cell c's decals are decal_cell_list[decal_cell_first[c] .. decal_cell_first[c + 1]).
+  struct DecalGrid {
+    int cells = -1;  // first cell, or -1: test the panel's decals in turn
+    int nx = 0, ny = 0;
+    float inv_cw = 0, inv_ch = 0;
+  };
+  // The cell of panel coordinate x: monotonic in x (one float multiply, a clamp, a truncation),
+  // so a point inside a decal falls in a cell between those of the decal's edges. NaN and
+  // out-of-panel points clamp to an edge cell.
+  static int decal_cell(float x, float inv, int n) {
+    const float c = x * inv;
+    return static_cast<int>(c > 0.0f ? (c < static_cast<float>(n - 1) ? c : static_cast<float>(n - 1)) : 0.0f);
+  }
+  std::vector<DecalGrid> decal_grids;
+  std::vector<int> decal_cell_first, decal_cell_list;
+  std::vector<std::size_t> tile_first;
+  std::vector<std::int32_t> pixel_of;
+  std::vector<float> sub_values;
+  std::vector<std::int32_t> sub_pixel;
+  detail::TraceKernel trace = detail::trace_portable;
+  detail::ShadeKernel shade = detail::shade_portable;
   float inv_f = 1.0f;
   int tiles_x = 0, tiles_y = 0;
 
   void prepare(const Scene& scene, const CameraModel& cam, const CameraAxes& ax, Vec3 c);
-  bool trace(const std::vector<std::uint16_t>& list, float u, float v, RayHit* out) const;
-  float shade(const RayHit& h, float u, float v, const CameraModel& cam) const;
-  std::uint32_t id_of(const RayHit& h) const;
+  detail::RenderTables tables(const CameraModel& cam, const RenderOptions& opt) const;
+  // The material each hit shows (its panel's, or the decal's it lies in); returns the pixel id
+  // (panel << 8 | decal + 1), which tells the edge antialiasing where surfaces or paint change.
+  std::uint32_t resolve(const Rays& rays, std::size_t i) const;
+  void trace_samples(const detail::RenderTables& k, int x, int y, int mk, std::size_t* count);
   void render_view(const Scene& scene, const CameraModel& cam, const RenderOptions& opt,
                    const CameraAxes& ax, Vec3 c, const detail::ExposureMotion& motion,
                    float output_gain, std::uint64_t noise_key, std::uint8_t* out, float* disparity);
@@ -88,7 +178,7 @@ void Renderer::Impl::prepare(const Scene& scene, const CameraModel& cam, const C
   const double near = 0.01;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     const Panel& p = ps[i];
-    CView& q = view[i];
+    KView& q = view[i];
     auto lin = [&](Vec3 axis, float* k0, float* ku, float* kv) {
       const double r = dot(axis, ax.right) / f, d = dot(axis, ax.down) / f;
       *k0 = static_cast<float>(dot(axis, ax.forward) - cam.cx * r - cam.cy * d);
@@ -152,81 +242,58 @@ void Renderer::Impl::prepare(const Scene& scene, const CameraModel& cam, const C
   }
 }
 
-bool Renderer::Impl::trace(const std::vector<std::uint16_t>& list, float u, float v,
-                           RayHit* out) const {
-  float best = std::numeric_limits<float>::infinity();
-  bool hit = false;
-  for (const std::uint16_t k : list) {
-    const CView& q = view[k];
-    if (q.zmin >= best) break;
-    const float nd = q.N0 + q.Nu * u + q.Nv * v;
-    // A hit needs the ray to run towards the plane: nd and cn of opposite sign.
-    if (!(q.cn * nd < 0.0f)) continue;
-    const float t = -q.cn / nd;
-    if (t >= best) continue;
-    const CPanel& p = panels[k];
-    const float s = q.cs + t * (q.A0 + q.Au * u + q.Av * v);
-    if (s < 0.0f || s > p.w) continue;
-    const float r = q.ct + t * (q.B0 + q.Bu * u + q.Bv * v);
-    if (r < 0.0f || r > p.h) continue;
-    bool in_hole = false;
-    for (int j = p.hole_begin; j < p.hole_end; ++j) {
-      const CRect& h = holes[static_cast<std::size_t>(j)];
-      if (s >= h.s0 && s <= h.s1 && r >= h.t0 && r <= h.t1) {
-        in_hole = true;
-        break;
-      }
-    }
-    if (in_hole) continue;
-    best = t;
-    *out = {t, s, r, nd, k};
-    hit = true;
-  }
-  return hit;
+detail::RenderTables Renderer::Impl::tables(const CameraModel& cam, const RenderOptions& opt) const {
+  detail::RenderTables k;
+  k.view = view.data();
+  k.panels = panels.data();
+  k.holes = holes.data();
+  k.decals = decals.data();
+  k.materials = materials.data();
+  k.tiles[0] = &detail::TextureTile::instance(detail::TileKind::kValueNoise);
+  k.tiles[1] = &detail::TextureTile::instance(detail::TileKind::kPainted);
+  k.cx = static_cast<float>(cam.cx);
+  k.cy = static_cast<float>(cam.cy);
+  k.inv_f = inv_f;
+  k.background = static_cast<float>(opt.background);
+  return k;
 }
 
-std::uint32_t Renderer::Impl::id_of(const RayHit& h) const {
-  const CPanel& p = panels[h.panel];
-  std::uint32_t d = 0;
-  for (int j = p.decal_begin; j < p.decal_end; ++j) {
-    const CRect& r = decals[static_cast<std::size_t>(j)].r;
-    if (h.s >= r.s0 && h.s <= r.s1 && h.r >= r.t0 && h.r <= r.t1) {
-      d = static_cast<std::uint32_t>(j - p.decal_begin + 1);
-      break;
+[[gnu::always_inline]] inline std::uint32_t Renderer::Impl::resolve(const Rays& rays, std::size_t i) const {
+  const std::uint32_t pi = rays.panel[i];
+  if (pi == kNoHit) {
+    rays.material[i] = 0;  // any valid index: vector kernels read it before they select the background
+    return kNoHit;
+  }
+  const KPanel& p = panels[pi];
+  if (p.decal_begin == p.decal_end) {
+    rays.material[i] = p.material;
+    return pi << 8;
+  }
+  const float s = rays.s[i], r = rays.r[i];
+  auto inside = [&](int j) {
+    const KDecal& d = decals[static_cast<std::size_t>(j)];
+    return s >= d.r.s0 && s <= d.r.s1 && r >= d.r.t0 && r <= d.r.t1;
+  };
+  const DecalGrid& g = decal_grids[pi];
+  if (g.cells < 0) {
+    for (int j = p.decal_begin; j < p.decal_end; ++j) {
+      if (!inside(j)) continue;
+      rays.material[i] = decals[static_cast<std::size_t>(j)].material;
+      return (pi << 8) | static_cast<std::uint32_t>(j - p.decal_begin + 1);
+    }
+  } else {
+    // The first decal in panel order that holds the point: the cell's list keeps that order,
+    // and holds every decal that could.
+    const int c = g.cells + decal_cell(r, g.inv_ch, g.ny) * g.nx + decal_cell(s, g.inv_cw, g.nx);
+    for (int q = decal_cell_first[static_cast<std::size_t>(c)]; q < decal_cell_first[static_cast<std::size_t>(c) + 1]; ++q) {
+      const int j = decal_cell_list[static_cast<std::size_t>(q)];
+      if (!inside(j)) continue;
+      rays.material[i] = decals[static_cast<std::size_t>(j)].material;
+      return (pi << 8) | static_cast<std::uint32_t>(j - p.decal_begin + 1);
     }
   }
-  return (h.panel << 8) | d;
-}
-
-float Renderer::Impl::shade(const RayHit& h, float u, float v, const CameraModel& cam) const {
-  const CPanel& p = panels[h.panel];
-  int mat = p.material;
-  for (int j = p.decal_begin; j < p.decal_end; ++j) {
-    const CDecal& d = decals[static_cast<std::size_t>(j)];
-    if (h.s >= d.r.s0 && h.s <= d.r.s1 && h.r >= d.r.t0 && h.r <= d.r.t1) {
-      mat = d.material;
-      break;
-    }
-  }
-  const CMaterial& m = materials[static_cast<std::size_t>(mat)];
-  // Pixel footprint on the surface: distance / f, stretched by 1/sqrt(cos(incidence)) (the
-  // geometric mean of the two axes of the footprint's ellipse, a compromise between blur and
-  // aliasing). With |dir| = L: distance = t L, cos = |nd| / L, so footprint = t L^1.5 / (f
-  // sqrt|nd|). The LOD needs only a rough value: one Newton step of the bit-trick inverse
-  // square root is plenty.
-  const float x = (u - static_cast<float>(cam.cx)) * inv_f, y = (v - static_cast<float>(cam.cy)) * inv_f;
-  const float len = 1.0f + 0.5f * (x * x + y * y);  // L = sqrt(1 + x^2 + y^2) within 2 %
-  const float q = std::max(std::fabs(h.nd), 0.02f) / len;  // cos(incidence)
-  std::uint32_t bits;
-  std::memcpy(&bits, &q, sizeof bits);
-  bits = 0x5F3759DFu - (bits >> 1);
-  float rs;
-  std::memcpy(&rs, &bits, sizeof rs);
-  rs *= 1.5f - 0.5f * q * rs * rs;  // 1 / sqrt(cos)
-  const float footprint = h.t * len * rs * inv_f;
-  const float tv = m.tex->sample(h.s * m.inv_scale + p.tex_s, h.r * m.inv_scale + p.tex_t,
-                                 footprint * m.inv_scale);
-  return (m.lo + m.range * tv) * p.gain + p.shade;
+  rays.material[i] = p.material;
+  return pi << 8;
 }
 
 void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
@@ -234,55 +301,35 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
                                  const detail::ExposureMotion& motion, float output_gain,
                                  std::uint64_t noise_key, std::uint8_t* out, float* disparity) {
   prepare(scene, cam, ax, c);
+  const detail::RenderTables k = tables(cam, opt);
   const int w = cam.width, hgt = cam.height;
-  const float bg = static_cast<float>(opt.background);
-  const bool full = opt.antialias == RenderOptions::Antialias::kFull;
-  // Per tile: trace every pixel first, then shade the hits in a separate loop. The shading
-  // iterations are independent and branch-free enough for the CPU to overlap them, which the
-  // hit tests' unpredictable branches would otherwise prevent.
-  RayHit hits[kTile * kTile];
-  int where[kTile * kTile];
-  for (int ty = 0; ty < tiles_y; ++ty) {
-    for (int tx = 0; tx < tiles_x; ++tx) {
-      const auto& list = tiles[static_cast<std::size_t>(ty * tiles_x + tx)];
-      const int ye = std::min(hgt, (ty + 1) * kTile), xe = std::min(w, (tx + 1) * kTile);
-      int n = 0;
-      for (int y = ty * kTile; y < ye; ++y) {
-        for (int x = tx * kTile; x < xe; ++x) {
-          const std::size_t i = static_cast<std::size_t>(y * w + x);
-          const float u = static_cast<float>(x), v = static_cast<float>(y);
-          RayHit& h = hits[n];
-          if (trace(list, u, v, &h)) {
-            ids[i] = id_of(h);
-            depth[i] = h.t;
-            where[n++] = static_cast<int>(i);
-          } else {
-            ids[i] = kNoHit;
-            depth[i] = 0;
-            values[i] = bg;
-          }
-        }
-      }
-      for (int k = 0; k < n; ++k) {
-        const std::size_t i = static_cast<std::size_t>(where[k]);
-        const float u = static_cast<float>(where[k] % w), v = static_cast<float>(where[k] / w);
-        if (full) {
-          float acc = 0;
-          for (const auto& o : kSub) {
-            RayHit hs;
-            acc += trace(list, u + o[0], v + o[1], &hs) ? shade(hs, u + o[0], v + o[1], cam) : bg;
-          }
-          values[i] = 0.25f * acc;
-        } else {
-          values[i] = shade(hits[k], u, v, cam);
-        }
-      }
-    }
+  const std::size_t npx = static_cast<std::size_t>(w * hgt);
+  const Rays pr = primary.rays(), sr = sub.rays();
+  auto tile_list = [&](std::size_t tile) -> const std::vector<std::uint16_t>& { return tiles[tile]; };
+  const std::size_t ntiles = tiles.size();
+
+  // 1. One ray per pixel, tile by tile (a tile's rays share its panel list; `primary` holds the
+  //    pixels tile by tile, with their coordinates filled in once): pixel ids and depth, and the
+  //    hits for shading.
+  for (std::size_t tl = 0; tl < ntiles; ++tl) {
+    const auto& list = tile_list(tl);
+    trace(k, list.data(), list.size(), detail::offset(pr, tile_first[tl]), tile_first[tl + 1] - tile_first[tl]);
   }
-  if (opt.antialias == RenderOptions::Antialias::kEdges) {
-    // Bit 1: differs from a horizontal neighbour (a vertical edge: split the pixel along x);
-    // bit 2: from a vertical neighbour. Two sub-samples for one direction, four for a corner.
-    std::fill(marks.begin(), marks.end(), std::uint8_t{0});
+  for (std::size_t j = 0; j < npx; ++j) {
+    const std::size_t i = static_cast<std::size_t>(pixel_of[j]);
+    ids[i] = resolve(pr, j);
+    depth[i] = pr.panel[j] == kNoHit ? 0.0f : pr.t[j];
+  }
+
+  // 2. Which pixels are supersampled: all (kFull), those at a change of surface or paint
+  //    (kEdges), none. Bit 1: differs from a horizontal neighbour (a vertical edge: split the
+  //    pixel along x); bit 2: from a vertical neighbour. Two sub-samples for one direction, four
+  //    for a corner or everywhere.
+  const bool full = opt.antialias == RenderOptions::Antialias::kFull;
+  const bool edges = opt.antialias == RenderOptions::Antialias::kEdges;
+  // (kFull leaves the pixels that hit nothing at the background, as the other modes do.)
+  for (std::size_t i = 0; i < npx; ++i) marks[i] = full && ids[i] != kNoHit ? 3 : 0;
+  if (edges) {
     const std::size_t ws = static_cast<std::size_t>(w);
     for (int y = 0; y < hgt; ++y) {
       for (int x = 0; x < w; ++x) {
@@ -297,25 +344,43 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
         }
       }
     }
+  }
+
+  // 3. Shading: the primary hits, then the supersample rays (which replace them), traced
+  //    with their tile's list; each pixel's samples are consecutive and summed in order.
+  shade(k, pr, npx, sub_values.data());
+  for (std::size_t j = 0; j < npx; ++j) values[static_cast<std::size_t>(pixel_of[j])] = sub_values[j];
+  if (full || edges) {
     static constexpr float kX[2][2] = {{-0.25f, 0.0f}, {0.25f, 0.0f}};
     static constexpr float kY[2][2] = {{0.0f, -0.25f}, {0.0f, 0.25f}};
-    for (int y = 0; y < hgt; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y * w + x);
+    std::size_t count = 0;
+    for (std::size_t tl = 0; tl < ntiles; ++tl) {
+      const std::size_t first = count;
+      for (std::size_t j = tile_first[tl]; j < tile_first[tl + 1]; ++j) {
+        const std::size_t i = static_cast<std::size_t>(pixel_of[j]);
         const int mk = marks[i];
         if (!mk) continue;
-        const auto& list = tiles[static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
-        const float u = static_cast<float>(x), v = static_cast<float>(y);
         const float (*pat)[2] = mk == 3 ? kSub : (mk == 1 ? kX : kY);
         const int ns = mk == 3 ? 4 : 2;
-        float acc = 0;
-        for (int k = 0; k < ns; ++k) {
-          RayHit hs;
-          const float su = u + pat[k][0], sv = v + pat[k][1];
-          acc += trace(list, su, sv, &hs) ? shade(hs, su, sv, cam) : bg;
+        for (int q = 0; q < ns; ++q, ++count) {
+          sr.u[count] = pr.u[j] + pat[q][0];
+          sr.v[count] = pr.v[j] + pat[q][1];
+          sub_pixel[count] = static_cast<std::int32_t>(i);
         }
-        values[i] = acc / static_cast<float>(ns);
       }
+      if (count == first) continue;
+      const auto& list = tile_list(tl);
+      trace(k, list.data(), list.size(), detail::offset(sr, first), count - first);
+      for (std::size_t j = first; j < count; ++j) resolve(sr, j);
+    }
+    shade(k, sr, count, sub_values.data());
+    for (std::size_t j = 0; j < count;) {
+      const std::size_t i = static_cast<std::size_t>(sub_pixel[j]);
+      const int ns = marks[i] == 3 ? 4 : 2;
+      float acc = 0;
+      for (int q = 0; q < ns; ++q) acc += sub_values[j + static_cast<std::size_t>(q)];
+      values[i] = full ? 0.25f * acc : acc / static_cast<float>(ns);
+      j += static_cast<std::size_t>(ns);
     }
   }
   const float* shaded = values.data();
@@ -345,10 +410,10 @@ Renderer::Renderer(const Scene& scene, CameraModel cam, RenderOptions options, s
   for (const Material& mt : scene.materials()) {
     const auto kind = mt.texture == Material::Texture::kPainted ? detail::TileKind::kPainted
                                                                 : detail::TileKind::kValueNoise;
-    m.materials.push_back({mt.lo, mt.hi - mt.lo, 1.0f / mt.scale, &detail::TextureTile::instance(kind)});
+    m.materials.push_back({mt.lo, mt.hi - mt.lo, 1.0f / mt.scale, kind == detail::TileKind::kPainted ? 1 : 0});
   }
   for (const Panel& p : scene.panels()) {
-    CPanel c;
+    KPanel c;
     c.w = static_cast<float>(p.width);
     c.h = static_cast<float>(p.height);
     c.tex_s = static_cast<float>(p.tex_s);
@@ -370,7 +435,29 @@ Renderer::Renderer(const Scene& scene, CameraModel cam, RenderOptions options, s
     }
     c.decal_end = static_cast<int>(m.decals.size());
     m.panels.push_back(c);
+    Impl::DecalGrid g;
+    if (p.decals.size() >= kDecalGridFrom && p.width > 0 && p.height > 0) {
+      g.cells = static_cast<int>(m.decal_cell_first.size());
+      g.nx = std::clamp(static_cast<int>(std::ceil(p.width / kDecalCellM)), 1, 64);
+      g.ny = std::clamp(static_cast<int>(std::ceil(p.height / kDecalCellM)), 1, 64);
+      g.inv_cw = static_cast<float>(g.nx / p.width);
+      g.inv_ch = static_cast<float>(g.ny / p.height);
+      for (int cy = 0; cy < g.ny; ++cy) {
+        for (int cx = 0; cx < g.nx; ++cx) {
+          m.decal_cell_first.push_back(static_cast<int>(m.decal_cell_list.size()));
+          for (int j = c.decal_begin; j < c.decal_end; ++j) {
+            const KRect& r = m.decals[static_cast<std::size_t>(j)].r;
+            if (cx >= Impl::decal_cell(r.s0, g.inv_cw, g.nx) && cx <= Impl::decal_cell(r.s1, g.inv_cw, g.nx) &&
+                cy >= Impl::decal_cell(r.t0, g.inv_ch, g.ny) && cy <= Impl::decal_cell(r.t1, g.inv_ch, g.ny)) {
+              m.decal_cell_list.push_back(j);
+            }
+          }
+        }
+      }
+    }
+    m.decal_grids.push_back(g);
   }
+  m.decal_cell_first.push_back(static_cast<int>(m.decal_cell_list.size()));
   m.tiles_x = (cam.width + kTile - 1) / kTile;
   m.tiles_y = (cam.height + kTile - 1) / kTile;
   m.tiles.resize(static_cast<std::size_t>(m.tiles_x * m.tiles_y));
@@ -381,6 +468,49 @@ Renderer::Renderer(const Scene& scene, CameraModel cam, RenderOptions options, s
   m.marks.resize(n);
   m.blurred.resize(n);
   m.vignetting = detail::vignetting_table(opt_.sensor, cam);
+  m.primary.resize(n);
+  m.pixel_of.reserve(n);
+  m.tile_first.push_back(0);
+  for (int ty = 0; ty < m.tiles_y; ++ty) {
+    for (int tx = 0; tx < m.tiles_x; ++tx) {
+      const int ye = std::min(cam.height, (ty + 1) * kTile), xe = std::min(cam.width, (tx + 1) * kTile);
+      for (int y = ty * kTile; y < ye; ++y) {
+        for (int x = tx * kTile; x < xe; ++x) {
+          m.primary.u[m.pixel_of.size()] = static_cast<float>(x);
+          m.primary.v[m.pixel_of.size()] = static_cast<float>(y);
+          m.pixel_of.push_back(y * cam.width + x);
+        }
+      }
+      m.tile_first.push_back(m.pixel_of.size());
+    }
+  }
+  m.sub.resize(4 * n);
+  m.sub_values.resize(4 * n);
+  m.sub_pixel.resize(4 * n);
+  const bool avx2 = detail::trace_avx2() != nullptr && detail::shade_avx2() != nullptr;
+  switch (opt_.kernel) {
+    case RenderOptions::Kernel::kAuto:
+      if (avx2) {
+        m.trace = detail::trace_avx2();
+        m.shade = detail::shade_avx2();
+      }
+      break;
+    case RenderOptions::Kernel::kPortable: break;
+    case RenderOptions::Kernel::kAvx2:
+      if (!avx2) throw std::invalid_argument("Renderer: the AVX2 kernels need an x86-64 build and a CPU with AVX2");
+      m.trace = detail::trace_avx2();
+      m.shade = detail::shade_avx2();
+      break;
+  }
+}
+
+bool Renderer::has_kernel(RenderOptions::Kernel kernel) {
+  if (kernel != RenderOptions::Kernel::kAvx2) return true;
+  return detail::trace_avx2() != nullptr && detail::shade_avx2() != nullptr;
+}
+
+const char* Renderer::kernel_name() const {
+  return impl_->trace == detail::trace_portable ? "portable" : "avx2";
 }
 
 Renderer::~Renderer() = default;

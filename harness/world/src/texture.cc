@@ -103,7 +103,8 @@ TextureTile::TextureTile(TileKind kind) {
     const int m = n >> l, mask = m - 1;
     const auto& src = level_[l];
     auto& q = padded_[l];
-    q.resize(static_cast<std::size_t>((m + 1) * (m + 1)));
+    // The slack lets a 4-byte load at the last texel stay inside the allocation.
+    q.assign(static_cast<std::size_t>((m + 1) * (m + 1) + kGatherSlack), 0);
     for (int y = 0; y <= m; ++y) {
       for (int x = 0; x <= m; ++x) {
         q[static_cast<std::size_t>(y * (m + 1) + x)] = src[static_cast<std::size_t>((y & mask) * m + (x & mask))];

@@ -25,6 +25,12 @@ class TextureTile {
   // (mip-mapped, see sample()).
   float sample(float s, float t, float footprint_m) const;
 
+  // For vector kernels that run sample() themselves (render_avx2.cc): level l, (m + 1) x (m + 1)
+  // bytes with m = kSize >> l, followed by kGatherSlack readable bytes, and its texels per metre.
+  static constexpr int kGatherSlack = 4;
+  const std::uint8_t* padded(int level) const { return padded_[level].data(); }
+  float inv_texel(int level) const { return inv_texel_[level]; }
+
  private:
   explicit TextureTile(TileKind kind);
   float bilinear(int level, float s, float t) const;

@@ -1,6 +1,7 @@
 add_executable(world_tests
   camera_truth_test.cc
   render_test.cc
+  render_kernel_test.cc
   vehicle_test.cc
   closed_loop_test.cc
   scenes_test.cc

@@ -24,6 +24,10 @@ struct RenderOptions {
   SensorModel sensor;
   // Gray value of rays that hit nothing (open scenes only; every scenario is closed).
   std::uint8_t background = 128;
+  // The ray-trace and shading loops: kPortable (scalar C++), kAvx2 (8 rays at a time; x86-64
+  // with AVX2 only), kAuto (AVX2 where the CPU has it). Images are bit-identical under all three.
+  enum class Kernel : std::uint8_t { kAuto, kPortable, kAvx2 };
+  Kernel kernel = Kernel::kAuto;
 };
 
 // Truth of one frame object (door, gate or distractor) in the LEFT image.
@@ -83,7 +87,8 @@ class Renderer {
  public:
   // The scene must outlive the renderer and must not change while it is used. Not thread-safe
   // (scratch memory); use one renderer per thread. seed drives the sensor model only.
-  // Throws std::invalid_argument for a sensor model out of range (SensorModel::validate).
+  // Throws std::invalid_argument for a sensor model out of range (SensorModel::validate) or a
+  // kernel this build or CPU cannot run (has_kernel).
   Renderer(const Scene& scene, CameraModel cam = {}, RenderOptions options = {},
            std::uint32_t seed = 1);
   ~Renderer();
@@ -102,6 +107,12 @@ class Renderer {
   // Images plus all truth.
   RenderedPair render_frame(const Pose& pose, std::uint64_t frame_index,
                             const Pose* previous = nullptr);
+
+  // Whether this build and CPU can run `kernel` (kAuto and kPortable always can); the
+  // constructor throws std::invalid_argument for one that cannot.
+  static bool has_kernel(RenderOptions::Kernel kernel);
+  // The kernels in use: "portable" or "avx2".
+  const char* kernel_name() const;
 
   const CameraModel& camera() const { return cam_; }
   const RenderOptions& options() const { return opt_; }
