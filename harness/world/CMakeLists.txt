@@ -13,6 +13,7 @@ add_library(stereohil_world STATIC
   src/scene_file.cc
   src/scenes.cc
   src/sensor.cc
+  src/sensor_avx2.cc
   src/texture.cc
   src/vehicle.cc
 )
@@ -24,10 +25,10 @@ target_link_libraries(stereohil_world
   PRIVATE opencv_imgproc)
 target_include_directories(stereohil_world SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 stereohil_host_warnings(stereohil_world)
-# The AVX2 kernels (render_avx2.cc) run only where the CPU has AVX2; no -mfma, which would let
+# The AVX2 kernels (render_avx2.cc, sensor_avx2.cc) run only where the CPU has AVX2; no -mfma, which would let
 # the compiler contract multiply-adds and the images differ from the portable kernels'.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i[3-6]86)$")
-  set_source_files_properties(src/render_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2")
+  set_source_files_properties(src/render_avx2.cc src/sensor_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2")
 endif()
 
 # The shipped scene files (scenes/*.json) compiled in: built-in scenes load by name wherever the

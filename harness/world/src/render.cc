@@ -155,6 +155,8 @@ struct Renderer::Impl {
   std::vector<std::int32_t> sub_pixel;
   detail::TraceKernel trace = detail::trace_portable;
   detail::ShadeKernel shade = detail::shade_portable;
+  detail::MotionBlurKernel blur = detail::motion_blur;
+  detail::ExposeKernel expose = detail::expose;
   float inv_f = 1.0f;
   int tiles_x = 0, tiles_y = 0;
 
@@ -385,10 +387,10 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
   }
   const float* shaded = values.data();
   if (motion.active) {
-    detail::motion_blur(motion, cam, values.data(), depth.data(), blurred.data());
+    blur(motion, cam, values.data(), depth.data(), blurred.data());
     shaded = blurred.data();
   }
-  detail::expose(opt.sensor, shaded, vignetting.empty() ? nullptr : vignetting.data(), output_gain,
+  expose(opt.sensor, shaded, vignetting.empty() ? nullptr : vignetting.data(), output_gain,
                  noise_key, w, hgt, out);
   const std::size_t n = static_cast<std::size_t>(w * hgt);
   if (disparity) {
@@ -487,26 +489,29 @@ Renderer::Renderer(const Scene& scene, CameraModel cam, RenderOptions options, s
   m.sub.resize(4 * n);
   m.sub_values.resize(4 * n);
   m.sub_pixel.resize(4 * n);
-  const bool avx2 = detail::trace_avx2() != nullptr && detail::shade_avx2() != nullptr;
+  auto use_avx2 = [&m] {
+    m.trace = detail::trace_avx2();
+    m.shade = detail::shade_avx2();
+    m.blur = detail::motion_blur_avx2();
+    m.expose = detail::expose_avx2();
+  };
   switch (opt_.kernel) {
     case RenderOptions::Kernel::kAuto:
-      if (avx2) {
-        m.trace = detail::trace_avx2();
-        m.shade = detail::shade_avx2();
-      }
+      if (has_kernel(RenderOptions::Kernel::kAvx2)) use_avx2();
       break;
     case RenderOptions::Kernel::kPortable: break;
     case RenderOptions::Kernel::kAvx2:
-      if (!avx2) throw std::invalid_argument("Renderer: the AVX2 kernels need an x86-64 build and a CPU with AVX2");
-      m.trace = detail::trace_avx2();
-      m.shade = detail::shade_avx2();
+      if (!has_kernel(RenderOptions::Kernel::kAvx2)) {
+        throw std::invalid_argument("Renderer: the AVX2 kernels need an x86-64 build and a CPU with AVX2");
+      }
+      use_avx2();
       break;
   }
 }
 
 bool Renderer::has_kernel(RenderOptions::Kernel kernel) {
   if (kernel != RenderOptions::Kernel::kAvx2) return true;
-  return detail::trace_avx2() != nullptr && detail::shade_avx2() != nullptr;
+  return detail::trace_avx2() && detail::shade_avx2() && detail::motion_blur_avx2() && detail::expose_avx2();
 }
 
 const char* Renderer::kernel_name() const {

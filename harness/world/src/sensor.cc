@@ -27,20 +27,7 @@ double smooth_process(std::uint64_t key, double t, double period, double lo, dou
 constexpr std::uint64_t kGainTag = 0x4741494E;      // "GAIN"
 constexpr std::uint64_t kMismatchTag = 0x4D49534D;  // "MISM"
 constexpr std::uint64_t kShiftTag = 0x53484654;     // "SHFT"
-constexpr std::uint64_t kRowTag = 0x524F5753;       // "ROWS"
 
-// Zero-mean, variance 1/3 from one 64-bit hash: the sum of four 16-bit uniforms (close enough to
-// Gaussian for sensor noise, and cheap). Callers scale by sigma, then by sqrt(3), in that order:
-// the ideal model's images stay bit-identical to the renderer's before the camera model.
-inline float sum4_of(std::uint64_t r) {
-  r = (r ^ (r >> 30)) * 0xBF58476D1CE4E5B9ull;
-  r = (r ^ (r >> 27)) * 0x94D049BB133111EBull;
-  r ^= r >> 31;
-  const float s4 = static_cast<float>(r & 0xFFFF) + static_cast<float>((r >> 16) & 0xFFFF) +
-                   static_cast<float>((r >> 32) & 0xFFFF) + static_cast<float>(r >> 48);
-  return s4 / 65536.0f - 2.0f;
-}
-constexpr float kSqrt3 = 1.7320508f;
 
 void require(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("sensor model: ") + what);
@@ -163,57 +150,8 @@ void motion_blur(const ExposureMotion& mo, const CameraModel& cam, const float* 
     std::copy(values, values + n, out);
     return;
   }
-  const float f = static_cast<float>(cam.focal_px), cx = static_cast<float>(cam.cx),
-              cy = static_cast<float>(cam.cy), inv_f = 1.0f / f;
-  auto at = [&](float x, float y) {
-    x = std::clamp(x, 0.0f, static_cast<float>(w - 1));
-    y = std::clamp(y, 0.0f, static_cast<float>(h - 1));
-    const int x0 = std::min(static_cast<int>(x), w - 2), y0 = std::min(static_cast<int>(y), h - 2);
-    const float fx = x - static_cast<float>(x0), fy = y - static_cast<float>(y0);
-    const float* r0 = values + y0 * w + x0;
-    const float* r1 = r0 + w;
-    return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
-  };
   for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y * w + x);
-      const float xn = (static_cast<float>(x) - cx) * inv_f, yn = (static_cast<float>(y) - cy) * inv_f;
-      const float z = depth[i];
-      // Nothing hit: a direction (at infinity), which only the rotation moves.
-      const float px = z > 0 ? z * xn : xn, py = z > 0 ? z * yn : yn, pz = z > 0 ? z : 1.0f;
-      const float tw = z > 0 ? 1.0f : 0.0f;
-      float ex[2], ey[2];
-      bool ok = true;
-      for (int e = 0; e < 2; ++e) {
-        const float* m = mo.m[e];
-        const float qx = m[0] * px + m[1] * py + m[2] * pz + tw * mo.t[e][0];
-        const float qy = m[3] * px + m[4] * py + m[5] * pz + tw * mo.t[e][1];
-        const float qz = m[6] * px + m[7] * py + m[8] * pz + tw * mo.t[e][2];
-        if (qz <= 1e-3f) {
-          ok = false;
-          break;
-        }
-        ex[e] = f * qx / qz;
-        ey[e] = f * qy / qz;
-      }
-      const float dx = ok ? ex[1] - ex[0] : 0.0f, dy = ok ? ey[1] - ey[0] : 0.0f;
-      const float len = std::max(std::fabs(dx), std::fabs(dy));
-      if (len < 0.05f) {
-        out[i] = values[i];
-        continue;
-      }
-      // The pixel integrates what crosses it while the image moves by (dx, dy), centred on the
-      // frame's pose (the exposure's middle): a box, sampled by the midpoint rule (tap k stands
-      // for the k-th of `taps` equal parts of the path, each under 1 px).
-      const int taps = std::min(32, static_cast<int>(std::ceil(len)) + 1);
-      const float step = 1.0f / static_cast<float>(taps);
-      float acc = 0;
-      for (int k = 0; k < taps; ++k) {
-        const float s = (static_cast<float>(k) + 0.5f) * step - 0.5f;
-        acc += at(static_cast<float>(x) - s * dx, static_cast<float>(y) - s * dy);
-      }
-      out[i] = acc / static_cast<float>(taps);
-    }
+    for (int x = 0; x < w; ++x) out[static_cast<std::size_t>(y * w + x)] = blur_pixel(mo, cam, values, depth, x, y);
   }
 }
 
@@ -222,16 +160,10 @@ void expose(const SensorModel& m, const float* values, const float* vignetting, 
   const float sigma = static_cast<float>(m.noise_sigma), row_sigma = static_cast<float>(m.row_noise_sigma);
   const std::uint64_t row_key = hash_mix(noise_key, kRowTag);
   for (int y = 0; y < height; ++y) {
-    const float row = row_sigma > 0
-                          ? row_sigma * sum4_of(row_key + static_cast<std::uint64_t>(y + 1) * 0x9E3779B97F4A7C15ull) * kSqrt3
-                          : 0.0f;
+    const float row = row_noise(row_sigma, row_key, y);
     for (int x = 0; x < width; ++x) {
       const std::size_t i = static_cast<std::size_t>(y * width + x);
-      float g = values[i] * (vignetting ? vignetting[i] * output_gain : output_gain);
-      g += row;
-      // One splitmix64 round per pixel: plenty for noise, a quarter of hash_mix's cost.
-      if (sigma > 0) g += sigma * sum4_of(noise_key + (i + 1) * 0x9E3779B97F4A7C15ull) * kSqrt3;
-      out[i] = static_cast<std::uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
+      out[i] = expose_pixel(values[i], vignetting, output_gain, row, sigma, noise_key, i);
     }
   }
 }

@@ -24,13 +24,14 @@ struct Images {
 };
 
 Images render_with(const Scene& scene, RenderOptions opt, Kernel kernel, const Pose& pose,
-                   const Pose* previous, std::uint64_t frame) {
+                   const Pose* previous, std::uint64_t frame, CameraModel cam = {}) {
   opt.kernel = kernel;
-  Renderer r(scene, {}, opt, 7);
+  Renderer r(scene, cam, opt, 7);
   Images im;
-  im.left.resize(128 * 96);
-  im.right.resize(128 * 96);
-  im.disparity.resize(128 * 96);
+  const std::size_t n = static_cast<std::size_t>(cam.width * cam.height);
+  im.left.resize(n);
+  im.right.resize(n);
+  im.disparity.resize(n);
   r.render(pose, frame, im.left.data(), im.right.data(), im.disparity.data(), previous);
   return im;
 }
@@ -48,7 +49,8 @@ void expect_identical(const Images& a, const Images& b, const std::string& what)
       << what << ": disparity differs";
 }
 
-void compare_kernels(const Scene& scene, const std::vector<Pose>& path, const std::string& name) {
+void compare_kernels(const Scene& scene, const std::vector<Pose>& path, const std::string& name,
+                     CameraModel cam = {}) {
   for (const Antialias aa : {Antialias::kNone, Antialias::kEdges, Antialias::kFull}) {
     for (const bool board : {false, true}) {
       RenderOptions opt;
@@ -58,8 +60,8 @@ void compare_kernels(const Scene& scene, const std::vector<Pose>& path, const st
         const Pose* prev = board ? &path[k - 1] : nullptr;
         const std::string what = name + " frame " + std::to_string(k) + " aa " +
                                  std::to_string(static_cast<int>(aa)) + (board ? " board camera" : "");
-        expect_identical(render_with(scene, opt, Kernel::kPortable, path[k], prev, k),
-                         render_with(scene, opt, Kernel::kAvx2, path[k], prev, k), what);
+        expect_identical(render_with(scene, opt, Kernel::kPortable, path[k], prev, k, cam),
+                         render_with(scene, opt, Kernel::kAvx2, path[k], prev, k, cam), what);
       }
     }
   }
@@ -96,6 +98,17 @@ TEST(RenderKernels, Avx2IsBitIdenticalWithMissesHolesAndManyDecals) {
   std::vector<Pose> path;
   for (int k = 0; k < 8; ++k) path.push_back(test::camera_at(0.1 * k, -0.4 + 0.1 * k, 0.15 * k - 0.5));
   compare_kernels(s, path, "open scene");
+  // Rows that are not a multiple of 8 wide and tiles cut by the image border: the vector loops'
+  // scalar tails.
+  CameraModel odd;
+  odd.width = 101;
+  odd.height = 75;
+  odd.cx = 50.3;
+  odd.cy = 37.1;
+  odd.focal_px = 92.0;
+  compare_kernels(s, path, "open scene, 101 x 75", odd);
+  const Scene corridor = build_synthetic_scene("corridor", 2);
+  compare_kernels(corridor, scripted_path("corridor", 12, 2), "corridor, 101 x 75", odd);
   // The background really is seen, and so is every kind of surface.
   RenderOptions opt = test::clean();
   opt.background = 3;
