@@ -6,6 +6,8 @@
 // rejects) so that even NaN lanes decide alike.
 #include "render_kernel.h"
 
+#include "cpu_features.h"
+
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -312,18 +314,19 @@ void shade_avx2_kernel(const RenderTables& k, const Rays& rays, std::size_t n, f
   std::copy_n(o, m, out + i);
 }
 
+}  // namespace
+
 bool cpu_has_avx2() {
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx2");
 }
-
-}  // namespace
 
 TraceKernel trace_avx2() { return cpu_has_avx2() ? trace_avx2_kernel : nullptr; }
 ShadeKernel shade_avx2() { return cpu_has_avx2() ? shade_avx2_kernel : nullptr; }
 
 #else
 
+bool cpu_has_avx2() { return false; }
 TraceKernel trace_avx2() { return nullptr; }
 ShadeKernel shade_avx2() { return nullptr; }
 

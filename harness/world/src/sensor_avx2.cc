@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "cpu_features.h"
 #include "sensor_stage.h"
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -194,11 +195,6 @@ void expose_avx2_kernel(const SensorModel& m, const float* values, const float* 
       out[i] = expose_pixel(values[i], vignetting, output_gain, row, sigma, noise_key, i);
     }
   }
-}
-
-bool cpu_has_avx2() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2");
 }
 
 }  // namespace
