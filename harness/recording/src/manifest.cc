@@ -131,6 +131,15 @@ FrameInfo frame_info(const Checker& ck, const json& fr, size_t i, const FrameInf
   info.left_path = ck.path_field(fr, "left", f + ".left");
   info.right_path = ck.path_field(fr, "right", f + ".right");
   if (const auto it = fr.find("truth"); it != fr.end() && !it->is_null()) info.truth = ck.truth(*it, f + ".truth");
+  if (const auto it = fr.find("heading_rad"); it != fr.end() && !it->is_null()) {
+    // Sent as a float: a value a float cannot hold is no heading.
+    const double h = it->is_number() ? it->get<double>() : 0.0;
+    if (!it->is_number() || !std::isfinite(h) || std::fabs(h) > 1e6) {
+      ck.fail(f + ".heading_rad", "expected a finite number of radians, " +
+                                      (it->is_number() ? "got " + it->dump() : Checker::got(*it)));
+    }
+    info.heading_rad = static_cast<float>(h);
+  }
   return info;
 }
 

@@ -75,6 +75,7 @@ frame::StereoFrame Recording::load(size_t i) const {
   out.left = read_gray(f.left_path, "left");
   out.right = read_gray(f.right_path, "right");
   out.t_ns = f.t_ns;
+  out.heading_rad = f.heading_rad;
   if (f.truth) out.truth = frame::FrameTruth{f.truth->doors, load_truth_disparity(i)};
   return out;
 }

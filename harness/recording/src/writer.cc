@@ -86,6 +86,8 @@ void RecordingWriter::add(const frame::StereoFrame& frame) {
   write_gray(frame.right, right);
 
   ojson entry = {{"t_ns", frame.t_ns}, {"left", left}, {"right", right}};
+  // The float the board is sent, written as a double: it reads back to the same float.
+  if (frame.heading_rad) entry["heading_rad"] = static_cast<double>(*frame.heading_rad);
   if (frame.truth) {
     ojson truth = ojson::object();
     if (!truth_disparity.empty()) {

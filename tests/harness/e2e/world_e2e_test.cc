@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -98,6 +99,42 @@ TEST_F(WorldE2E, RecordASyntheticSceneThenReplayIt) {
   const auto run = stereohil({"run", "--board", "stub", "--source", "recording:" + out, "--rate", "max", "--json"});
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_EQ(nlohmann::json::parse(run.out)["results_received"], 20);
+}
+
+// A recorded flight carries the autopilot's heading with every frame, so replaying it on a board
+// (with the flight's PRNG seed: closed-loop runs seed the core with the world seed) gives the
+// flight's control outputs frame for frame. Without the headings the core dead-reckons and the
+// replay does not match.
+TEST_F(WorldE2E, ARecordedFlightReplaysToTheSameControlOutputs) {
+  const auto out = (dir_ / "flight").string();
+  const auto rec = stereohil({"record", "closed-loop:two-rooms,seed=2", "--frames", "200", "-o", out, "--json"});
+  ASSERT_EQ(rec.exit_code, 0) << rec.err;
+  auto manifest = nlohmann::json::parse(std::ifstream(fs::path(out) / "manifest.json"));
+  ASSERT_EQ(manifest["frames"].size(), 200u);
+  for (const auto& f : manifest["frames"]) ASSERT_TRUE(f["heading_rad"].is_number()) << f;
+  const auto live = stereohil({"run", "--board", "stub", "--source", "closed-loop:two-rooms,seed=2", "--frames", "200", "--json"});
+  ASSERT_EQ(live.exit_code, 0) << live.err;
+  const auto seed = (dir_ / "seed.json").string();
+  std::ofstream(seed) << R"({"seed": 2})";
+  const auto replay = stereohil({"run", "--board", "stub", "--source", "recording:" + out, "--rate", "max", "--config", seed, "--json"});
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  // The same recording without its headings.
+  const auto bare = (dir_ / "bare").string();
+  fs::copy(out, bare, fs::copy_options::recursive);
+  for (auto& f : manifest["frames"]) f.erase("heading_rad");
+  std::ofstream(fs::path(bare) / "manifest.json") << manifest.dump();
+  const auto dead = stereohil({"run", "--board", "stub", "--source", "recording:" + bare, "--rate", "max", "--config", seed, "--json"});
+  ASSERT_EQ(dead.exit_code, 0) << dead.err;
+  const int live_id = nlohmann::json::parse(live.out)["run_id"], replay_id = nlohmann::json::parse(replay.out)["run_id"];
+  const int dead_id = nlohmann::json::parse(dead.out)["run_id"];
+  Db db(db_);
+  auto same = [&](int a, int b) {
+    return db.count("select count(*) from controls a join controls b on a.frame_seq = b.frame_seq where a.run_id = " +
+                    std::to_string(a) + " and b.run_id = " + std::to_string(b) +
+                    " and a.turn_rate = b.turn_rate and a.heading_setpoint = b.heading_setpoint and a.state = b.state");
+  };
+  EXPECT_EQ(same(live_id, replay_id), 200);
+  EXPECT_LT(same(live_id, dead_id), 100) << "the headings are what makes the replay match";
 }
 
 TEST_F(WorldE2E, BadWorldSpecsAreUsageErrors) {

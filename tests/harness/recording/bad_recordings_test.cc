@@ -101,6 +101,10 @@ TEST_F(BadRecording, WrongTypes) {
       {[](json& j) { j["frames"][0]["truth"]["doors"][0]["in_view"] = 1; },
        "frames[0].truth.doors[0].in_view: expected a boolean"},
       {[](json& j) { j["frames"][0]["truth"]["disparity"] = 3; }, "frames[0].truth.disparity: expected a string"},
+      {[](json& j) { j["frames"][1]["heading_rad"] = "0.5"; },
+       "frames[1].heading_rad: expected a finite number of radians, got string"},
+      {[](json& j) { j["frames"][2]["heading_rad"] = 1e300; },
+       "frames[2].heading_rad: expected a finite number of radians, got 1e+300"},
   };
   for (size_t k = 0; k < cases.size(); ++k) {
     fs::remove_all(dir_);

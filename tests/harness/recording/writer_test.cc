@@ -25,6 +25,9 @@ TEST(Writer, RoundTrip) {
     f.left = pattern(128, 96, 10 + i);
     f.right = pattern(128, 96, 20 + i);
     f.t_ns = 1000 + int64_t{i} * 74074074;
+    // The autopilot's heading where the source has one (frames 1 and 3 have none); values a
+    // float holds only approximately must come back as the same float.
+    if (i != 1 && i != 3) f.heading_rad = 0.1f * static_cast<float>(i) - 3.0f + 1e-7f;
     if (i % 2 == 0) {
       FrameTruth t;
       DoorTruth d;
@@ -58,6 +61,7 @@ TEST(Writer, RoundTrip) {
     EXPECT_EQ(f.left, in[i].left);
     EXPECT_EQ(f.right, in[i].right);
     EXPECT_EQ(f.t_ns, in[i].t_ns);
+    EXPECT_EQ(f.heading_rad, in[i].heading_rad) << "frame " << i;
     ASSERT_EQ(f.truth.has_value(), in[i].truth.has_value());
     EXPECT_EQ(r.load_truth_disparity(i), disp[i]);
     if (f.truth) {

@@ -40,6 +40,9 @@ struct FrameInfo {
   int64_t t_ns = 0;
   std::string left_path, right_path;  // relative to the recording, as written in the manifest
   std::optional<TruthEntry> truth;
+  // The autopilot's (IMU) heading when the frame was taken, rad, + = left: replayed to the board
+  // as FRAME_PAIR heading_rad, so the core's heading loop runs as it did in flight. nullopt: none.
+  std::optional<float> heading_rad;
 };
 
 struct Manifest {
