@@ -235,7 +235,28 @@ json building_json(std::uint32_t seed) {
   {
     RoomPlan& p = plans[start_room];
     const double cx = 0.5 * (p.area.x0 + p.area.x1), cy = 0.5 * (p.area.y0 + p.area.y1);
-    p.keep_clear.push_back({cx - 1.0, cy - 1.0, cx + 1.0, cy + 1.0});
+    const Box2 launch{cx - 1.0, cy - 1.0, cx + 1.0, cy + 1.0};
+    p.keep_clear.push_back(launch);
+    // Nothing within 1 m of the launch, door leaves included: an ajar leaf of the start room's
+    // own door (which swings into the room) that would reach into that square stands fully
+    // open instead. Decided after every draw, so the rest of the building is the same.
+    json& door = openings[start_room];
+    if (door.value("state", "") == "ajar") {
+      const double w = door["width"].get<double>(), a = deg2rad(door["leaf_angle_deg"].get<double>());
+      const double wall_y = p.north ? p.area.y0 : p.area.y1, into = p.north ? 1.0 : -1.0;
+      // The hinge is the opening's s0 edge: west on the corridor's south wall (s runs +x), east
+      // on its north wall (s runs -x).
+      const double hinge_x = p.north ? p.door_x + 0.5 * w : p.door_x - 0.5 * w;
+      const double tip_x = hinge_x + (p.north ? -1.0 : 1.0) * w * std::cos(a);
+      const double tip_y = wall_y + into * w * std::sin(a);
+      const Box2 leaf{std::min(hinge_x, tip_x), std::min(wall_y, tip_y), std::max(hinge_x, tip_x),
+                      std::max(wall_y, tip_y)};
+      if (leaf.overlaps(launch, 0.0)) {
+        door.erase("state");
+        door.erase("leaf_angle_deg");
+        door.erase("swing");
+      }
+    }
     // ... and the synthetic: path below, from the far wall to the corridor door.
     p.keep_clear.push_back({p.door_x - 0.5, p.area.y0, p.door_x + 0.5, p.area.y1});
   }

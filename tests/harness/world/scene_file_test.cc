@@ -429,8 +429,10 @@ TEST(Building, InvariantsHoldOverManySeeds) {
       }
     }
     for (int a = 0; a < n; ++a) EXPECT_TRUE(seen[static_cast<std::size_t>(a)]) << m.areas[static_cast<std::size_t>(a)].name;
-    // The start is clear of every surface by more than the vehicle's radius and a margin.
-    EXPECT_GT(s.nearest(start.position).distance, 0.14 + 0.3);
+    // A launch in free space: nothing (furniture, walls, door leaves) within the 1 m square
+    // around the room's centre, and the start is within 0.2 m (x) and 5 % of a depth of at most
+    // 5 m (y) of that centre.
+    EXPECT_GT(s.nearest(start.position).distance, 1.0 - 0.25) << s.nearest(start.position).distance;
     // synthetic:building flies clear of everything towards its door, which it sees from the start.
     ASSERT_TRUE(w.desc.path);
     const std::vector<Pose> path = w.desc.path->sample(30, seed);
