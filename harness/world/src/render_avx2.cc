@@ -22,6 +22,7 @@
 #error "render_avx2.cc must not be compiled with FMA: contraction would change the images"
 #endif
 #define STEREOHIL_RENDER_AVX2 1
+#include "avx2_ops.h"
 #endif
 
 namespace stereohil::world::detail {
@@ -29,12 +30,7 @@ namespace stereohil::world::detail {
 #if STEREOHIL_RENDER_AVX2
 namespace {
 
-inline __m256 cmp_lt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
-inline __m256 cmp_le(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
-inline __m256 cmp_gt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
-inline __m256 cmp_ge(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
-// (a < b) ? b : a, i.e. std::max(a, b).
-inline __m256 std_max(__m256 a, __m256 b) { return _mm256_blendv_ps(a, b, cmp_lt(a, b)); }
+using namespace avx2;
 
 // 8 rays: the portable trace's loop over the tile's panels with one lane per ray. A lane stops
 // where the portable loop breaks (the next panel starts behind its best hit); the loop ends when

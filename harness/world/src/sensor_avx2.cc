@@ -18,6 +18,7 @@
 #error "sensor_avx2.cc must not be compiled with FMA: contraction would change the images"
 #endif
 #define STEREOHIL_SENSOR_AVX2 1
+#include "avx2_ops.h"
 #endif
 
 namespace stereohil::world::detail {
@@ -25,14 +26,7 @@ namespace stereohil::world::detail {
 #if STEREOHIL_SENSOR_AVX2
 namespace {
 
-inline __m256 cmp_lt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
-inline __m256 cmp_le(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
-inline __m256 cmp_gt(__m256 a, __m256 b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
-inline __m256 select(__m256 mask, __m256 yes, __m256 no) { return _mm256_blendv_ps(no, yes, mask); }
-// std::clamp(v, lo, hi): v < lo ? lo : (hi < v ? hi : v).
-inline __m256 std_clamp(__m256 v, __m256 lo, __m256 hi) {
-  return select(cmp_lt(v, lo), lo, select(cmp_lt(hi, v), hi, v));
-}
+using namespace avx2;
 inline __m256i select_i(__m256i mask, __m256i yes, __m256i no) {
   return _mm256_blendv_epi8(no, yes, mask);
 }
