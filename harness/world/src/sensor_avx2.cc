@@ -36,12 +36,9 @@ inline __m256i min_i(__m256i a, __m256i b) { return _mm256_min_epi32(a, b); }
 
 void motion_blur_avx2_kernel(const ExposureMotion& mo, const CameraModel& cam, const float* values,
                              const float* depth, float* out) {
+  // No copy-through for a camera that did not move (the renderer blurs only moving views): its
+  // zero motion fails the depth test below in every lane, which copies the pixel anyway.
   const int w = cam.width, h = cam.height;
-  const std::size_t n = static_cast<std::size_t>(w * h);
-  if (!mo.active) {
-    std::copy(values, values + n, out);
-    return;
-  }
   const float f = static_cast<float>(cam.focal_px), cxf = static_cast<float>(cam.cx),
               cyf = static_cast<float>(cam.cy), inv_f = 1.0f / f;
   const __m256 vf = _mm256_set1_ps(f), vinv = _mm256_set1_ps(inv_f);
