@@ -133,8 +133,8 @@ struct Renderer::Impl {
   // Primary rays of the whole view, tile by tile: tile k's pixels are [tile_first[k],
   // tile_first[k + 1]), pixel_of maps them to row-major indices. Then the supersample rays.
   RayStore primary, sub;
-  // Panels with many decals find a point's decal through a grid of cells about kDecalCellM wide:
-  // panel: cell c's decals are decal_cell_list[decal_cell_first[c] .. decal_cell_first[c + 1]).
+  // Panels with many decals find a point's decal through a grid of cells about kDecalCellM wide
+  // over the panel: cell c's decals are decal_cell_list[decal_cell_first[c] .. decal_cell_first[c + 1]).
   struct DecalGrid {
     int cells = -1;  // first cell, or -1: test the panel's decals in turn
     int nx = 0, ny = 0;
@@ -151,7 +151,7 @@ struct Renderer::Impl {
   std::vector<int> decal_cell_first, decal_cell_list;
   std::vector<std::size_t> tile_first;
   std::vector<std::int32_t> pixel_of;
-  std::vector<float> sub_values;
+  std::vector<float> ray_values;  // shaded values of a batch of rays, in ray order
   std::vector<std::int32_t> sub_pixel;
   detail::TraceKernel trace = detail::trace_portable;
   detail::ShadeKernel shade = detail::shade_portable;
@@ -165,7 +165,6 @@ struct Renderer::Impl {
   // The material each hit shows (its panel's, or the decal's it lies in); returns the pixel id
   // (panel << 8 | decal + 1), which tells the edge antialiasing where surfaces or paint change.
   std::uint32_t resolve(const Rays& rays, std::size_t i) const;
-  void trace_samples(const detail::RenderTables& k, int x, int y, int mk, std::size_t* count);
   void render_view(const Scene& scene, const CameraModel& cam, const RenderOptions& opt,
                    const CameraAxes& ax, Vec3 c, const detail::ExposureMotion& motion,
                    float output_gain, std::uint64_t noise_key, std::uint8_t* out, float* disparity);
@@ -249,7 +248,6 @@ detail::RenderTables Renderer::Impl::tables(const CameraModel& cam, const Render
   k.view = view.data();
   k.panels = panels.data();
   k.holes = holes.data();
-  k.decals = decals.data();
   k.materials = materials.data();
   k.tiles[0] = &detail::TextureTile::instance(detail::TileKind::kValueNoise);
   k.tiles[1] = &detail::TextureTile::instance(detail::TileKind::kPainted);
@@ -307,14 +305,13 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
   const int w = cam.width, hgt = cam.height;
   const std::size_t npx = static_cast<std::size_t>(w * hgt);
   const Rays pr = primary.rays(), sr = sub.rays();
-  auto tile_list = [&](std::size_t tile) -> const std::vector<std::uint16_t>& { return tiles[tile]; };
   const std::size_t ntiles = tiles.size();
 
   // 1. One ray per pixel, tile by tile (a tile's rays share its panel list; `primary` holds the
   //    pixels tile by tile, with their coordinates filled in once): pixel ids and depth, and the
   //    hits for shading.
   for (std::size_t tl = 0; tl < ntiles; ++tl) {
-    const auto& list = tile_list(tl);
+    const auto& list = tiles[tl];
     trace(k, list.data(), list.size(), detail::offset(pr, tile_first[tl]), tile_first[tl + 1] - tile_first[tl]);
   }
   for (std::size_t j = 0; j < npx; ++j) {
@@ -350,8 +347,8 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
 
   // 3. Shading: the primary hits, then the supersample rays (which replace them), traced
   //    with their tile's list; each pixel's samples are consecutive and summed in order.
-  shade(k, pr, npx, sub_values.data());
-  for (std::size_t j = 0; j < npx; ++j) values[static_cast<std::size_t>(pixel_of[j])] = sub_values[j];
+  shade(k, pr, npx, ray_values.data());
+  for (std::size_t j = 0; j < npx; ++j) values[static_cast<std::size_t>(pixel_of[j])] = ray_values[j];
   if (full || edges) {
     static constexpr float kX[2][2] = {{-0.25f, 0.0f}, {0.25f, 0.0f}};
     static constexpr float kY[2][2] = {{0.0f, -0.25f}, {0.0f, 0.25f}};
@@ -371,16 +368,16 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
         }
       }
       if (count == first) continue;
-      const auto& list = tile_list(tl);
+      const auto& list = tiles[tl];
       trace(k, list.data(), list.size(), detail::offset(sr, first), count - first);
       for (std::size_t j = first; j < count; ++j) resolve(sr, j);
     }
-    shade(k, sr, count, sub_values.data());
+    shade(k, sr, count, ray_values.data());
     for (std::size_t j = 0; j < count;) {
       const std::size_t i = static_cast<std::size_t>(sub_pixel[j]);
       const int ns = marks[i] == 3 ? 4 : 2;
       float acc = 0;
-      for (int q = 0; q < ns; ++q) acc += sub_values[j + static_cast<std::size_t>(q)];
+      for (int q = 0; q < ns; ++q) acc += ray_values[j + static_cast<std::size_t>(q)];
       values[i] = full ? 0.25f * acc : acc / static_cast<float>(ns);
       j += static_cast<std::size_t>(ns);
     }
@@ -487,7 +484,7 @@ Renderer::Renderer(const Scene& scene, CameraModel cam, RenderOptions options, s
     }
   }
   m.sub.resize(4 * n);
-  m.sub_values.resize(4 * n);
+  m.ray_values.resize(4 * n);
   m.sub_pixel.resize(4 * n);
   auto use_avx2 = [&m] {
     m.trace = detail::trace_avx2();

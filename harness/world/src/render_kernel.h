@@ -50,7 +50,6 @@ struct RenderTables {
   const KView* view = nullptr;
   const KPanel* panels = nullptr;
   const KRect* holes = nullptr;
-  const KDecal* decals = nullptr;
   const KMaterial* materials = nullptr;
   const TextureTile* tiles[kTextureTiles] = {};
   float cx = 0, cy = 0, inv_f = 1;  // the view's principal point and 1 / focal length
