@@ -2,7 +2,8 @@
 # Whole-command speed of the simulated world (issue 17): the wall time of the 15-approach gate
 # flight through the in-process stub, and how `sweep --jobs 2` scales over `--jobs 1`.
 # Usage: bench/harness/world_speed.sh [BUILD_DIR] [ROUNDS] [SEEDS]
-# (defaults build/release, 5 rounds, seeds 1..8; build first: cmake --build build/release --target stereohil).
+# (defaults build/release, 5 rounds, seeds 1..8; build first: cmake --build build/release --target stereohil;
+# needs Node.js, which the test suite uses too).
 # Each round runs the commands back to back, so the ratio of a round is measured under one
 # machine state; the medians over rounds are what to quote.
 set -euo pipefail
@@ -22,7 +23,8 @@ median() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] 
 flight="$(mktemp -p "$work")"; j1="$(mktemp -p "$work")"; j2="$(mktemp -p "$work")"; ratio="$(mktemp -p "$work")"
 # The gate flight's frames and passages, once, so that the timing is of the flight it claims.
 "$S" run --board inproc --source closed-loop:gate --rate max --json |
-  python3 -c 'import json, sys; j = json.load(sys.stdin); m = j["mission"]; print("gate flight: %d frames, %d approaches, %d passages" % (j["frames_sent"], m["attempts"], m["passages"]))'
+  node -e 'let s = ""; process.stdin.on("data", d => s += d).on("end", () => { const j = JSON.parse(s), m = j.mission;
+    console.log(`gate flight: ${j.frames_sent} frames, ${m.attempts} approaches, ${m.passages} passages`); })'
 for r in $(seq "$rounds"); do
   elapsed "$S" run --board inproc --source closed-loop:gate --rate max >> "$flight"; echo >> "$flight"
   a=$(elapsed "$S" sweep --source closed-loop:gate --seeds "$seeds" --jobs 1 --board inproc)
