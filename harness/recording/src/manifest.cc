@@ -132,7 +132,7 @@ FrameInfo frame_info(const Checker& ck, const json& fr, size_t i, const FrameInf
   info.right_path = ck.path_field(fr, "right", f + ".right");
   if (const auto it = fr.find("truth"); it != fr.end() && !it->is_null()) info.truth = ck.truth(*it, f + ".truth");
   if (const auto it = fr.find("heading_rad"); it != fr.end() && !it->is_null()) {
-    // Sent as a float: a value a float cannot hold is no heading.
+    // Sent as a float; a heading beyond +-1e6 rad (and NaN or infinity) is no measurement.
     const double h = it->is_number() ? it->get<double>() : 0.0;
     if (!it->is_number() || !std::isfinite(h) || std::fabs(h) > 1e6) {
       ck.fail(f + ".heading_rad", "expected a finite number of radians, " +

@@ -378,7 +378,7 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
       const int ns = marks[i] == 3 ? 4 : 2;
       float acc = 0;
       for (int q = 0; q < ns; ++q) acc += ray_values[j + static_cast<std::size_t>(q)];
-      values[i] = full ? 0.25f * acc : acc / static_cast<float>(ns);
+      values[i] = acc / static_cast<float>(ns);  // a power of two: the same as x 0.25 or x 0.5
       j += static_cast<std::size_t>(ns);
     }
   }
@@ -387,12 +387,11 @@ void Renderer::Impl::render_view(const Scene& scene, const CameraModel& cam,
     blur(motion, cam, values.data(), depth.data(), blurred.data());
     shaded = blurred.data();
   }
-  expose(opt.sensor, shaded, vignetting.empty() ? nullptr : vignetting.data(), output_gain,
-                 noise_key, w, hgt, out);
-  const std::size_t n = static_cast<std::size_t>(w * hgt);
+  expose(opt.sensor, shaded, vignetting.empty() ? nullptr : vignetting.data(), output_gain, noise_key, w,
+         hgt, out);
   if (disparity) {
     const float fb = static_cast<float>(cam.focal_px * cam.baseline_m);
-    for (std::size_t i = 0; i < n; ++i) disparity[i] = depth[i] > 0 ? fb / depth[i] : 0.0f;
+    for (std::size_t i = 0; i < npx; ++i) disparity[i] = depth[i] > 0 ? fb / depth[i] : 0.0f;
   }
 }
 
