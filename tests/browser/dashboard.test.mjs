@@ -65,7 +65,16 @@ test('the dashboard follows a live run to its end', { timeout: 120000 }, async (
     const page = context.pages()[0] || await context.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    // The live image is polled every 250 ms while the run streams; a poll still in flight when the
+    // job ends gets the API's documented 404 (openapi.yaml: "the job is not queued or running"),
+    // which Chromium logs as a console error. Those are counted apart; anything else is an error.
+    const endOfRunImagePolls = [];
+    page.on('console', (m) => {
+      if (m.type() !== 'error') return;
+      const at = (m.location() && m.location().url) || '';
+      if (/\/api\/jobs\/[0-9]+\/image$/.test(at) && m.text().includes('404')) endOfRunImagePolls.push(at);
+      else errors.push(m.text());
+    });
     // The page is open before the job exists: it must notice the job and follow it by itself.
     await page.goto(daemon.url);
     await page.waitForFunction(() => document.getElementById('conn').textContent === 'live', null, { timeout: 30000 });
@@ -112,6 +121,8 @@ test('the dashboard follows a live run to its end', { timeout: 120000 }, async (
     await page.screenshot({ path: shot, fullPage: true });
     console.log(`screenshot: ${shot}`);
     assert.deepEqual(errors, [], 'no script errors on the page');
+    // At most the polls in flight as the run ended (one, or two when a poll outlasts the interval).
+    assert.ok(endOfRunImagePolls.length <= 2, `image polls refused after the run ended: ${endOfRunImagePolls.join(', ')}`);
   } finally {
     if (context) await context.close();
     daemon.child.kill('SIGTERM');
