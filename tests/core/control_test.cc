@@ -49,7 +49,7 @@ void full_cycle(const Params& p, int confirm, int traverse_frames, int offset_fr
   const float held = close.heading_setpoint_rad;
   // TRAVERSE lasts traverse_frames frames including the one that entered it.
   for (int i = 1; i < traverse_frames; ++i) {
-    const proto::ControlOutput o = s.door(0.3f, small);  // doors are ignored while traversing
+    const proto::ControlOutput o = s.door(0.3f, small);  // a smaller door is another one: ignored
     ASSERT_EQ(o.state, FlightState::kTraverse) << i;
     EXPECT_FLOAT_EQ(o.heading_setpoint_rad, held);
   }
@@ -83,6 +83,7 @@ TEST(Control, ChangedNumbers) {
   p.offset_time_s = 0.5f;
   p.frame_period_s = 0.1f;
   p.avoid_rate_rps = 2.0f;
+  p.max_turn_rate_rps = 2.0f;
   Controller c;
   c.configure(p);
   EXPECT_EQ(c.traverse_frames(), 20u);
@@ -123,7 +124,7 @@ TEST(Control, TrackDoorLowPassAndHeadingLock) {
   ASSERT_EQ(o.state, FlightState::kTrackDoor);
   EXPECT_NEAR(o.heading_setpoint_rad, -p.bearing_lpf_alpha * 0.2f, 1e-6f);
   // Door to the right (positive bearing) -> turn right (negative rate), deadbeat within the limit.
-  EXPECT_NEAR(o.turn_rate_rps, std::max(-p.avoid_rate_rps, o.heading_setpoint_rad / p.frame_period_s), 1e-5f);
+  EXPECT_NEAR(o.turn_rate_rps, std::max(-p.max_turn_rate_rps, o.heading_setpoint_rad / p.frame_period_s), 1e-5f);
   EXPECT_LT(o.turn_rate_rps, 0.0f);
   // Door lost: the set-point holds and the heading converges on it.
   for (int i = 0; i < 10; ++i) {
@@ -135,6 +136,68 @@ TEST(Control, TrackDoorLowPassAndHeadingLock) {
   const proto::ControlOutput d = s.none(1.0f);
   EXPECT_EQ(d.state, FlightState::kTrackDoor);
   EXPECT_NEAR(d.turn_rate_rps, 0.0f, 1e-6f);
+}
+
+
+TEST(Control, TraverseFollowsTheSameDoorOnlyAndLimitsToTheFastestTurn) {
+  Params p;
+  Script s(p);
+  for (int i = 0; i < 3; ++i) s.door(0.0f, 0.3f);
+  const proto::ControlOutput t = s.door(0.0f, 0.65f);
+  ASSERT_EQ(t.state, FlightState::kTraverse);
+  // The same door, larger and 0.1 rad to the right: followed through the low-pass.
+  float heading = s.c.heading_estimate();
+  const proto::ControlOutput a = s.door(0.1f, 0.7f);
+  ASSERT_EQ(a.state, FlightState::kTraverse);
+  EXPECT_NEAR(a.heading_setpoint_rad, t.heading_setpoint_rad + p.bearing_lpf_alpha * ((heading - 0.1f) - t.heading_setpoint_rad), 1e-6f);
+  // Smaller than 0.85 x the last followed (0.7), or more than 0.2 rad away from its bearing: another
+  // door (the one facing it across a corridor), ignored.
+  EXPECT_FLOAT_EQ(s.door(0.1f, 0.58f).heading_setpoint_rad, a.heading_setpoint_rad);
+  EXPECT_FLOAT_EQ(s.door(0.35f, 0.8f).heading_setpoint_rad, a.heading_setpoint_rad);
+  EXPECT_FLOAT_EQ(s.door(-0.15f, 0.8f).heading_setpoint_rad, a.heading_setpoint_rad);
+  // Just inside both bounds: followed again.
+  heading = s.c.heading_estimate();
+  const proto::ControlOutput b = s.door(0.25f, 0.6f);
+  EXPECT_NEAR(b.heading_setpoint_rad, a.heading_setpoint_rad + p.bearing_lpf_alpha * ((heading - 0.25f) - a.heading_setpoint_rad), 1e-6f);
+  // A far door in TRACK_DOOR turns at most at max_turn_rate_rps (1.8 rad/s), not avoid_rate_rps.
+  Script f(p);
+  for (int i = 0; i < 3; ++i) f.door(-1.5f, 0.3f);
+  const proto::ControlOutput o = f.door(-1.5f, 0.3f);
+  EXPECT_FLOAT_EQ(o.turn_rate_rps, p.max_turn_rate_rps);
+}
+
+TEST(Control, PathPointsSteerOffWhileTheDropletIsOff) {
+  Params p;
+  const float step = p.max_turn_rate_rps * p.frame_period_s;
+  const PathPoints left_post{20, 2}, right_post{1, 15}, few{5, 5}, eleven{6, 5};
+  Controller c;
+  c.configure(p);
+  const proto::Gate small = door_with(0.0f, 0.3f);
+  for (int i = 0; i < 3; ++i) c.update(true, small, droplet());
+  ASSERT_EQ(c.state(), FlightState::kTrackDoor);
+  float sp = c.update(false, proto::Gate{}, droplet()).heading_setpoint_rad;
+  // More points on the left: the set-point moves right (negative) by one frame at the fastest turn.
+  float next = c.update(false, proto::Gate{}, droplet(), nullptr, left_post).heading_setpoint_rad;
+  EXPECT_NEAR(next, sp - step, 1e-6f);
+  sp = next;
+  next = c.update(false, proto::Gate{}, droplet(), nullptr, right_post).heading_setpoint_rad;
+  EXPECT_NEAR(next, sp + step, 1e-6f);
+  sp = next;
+  // inside_threshold (10) points or fewer: nothing in the path.
+  EXPECT_FLOAT_EQ(c.update(false, proto::Gate{}, droplet(), nullptr, few).heading_setpoint_rad, sp);
+  EXPECT_NEAR(c.update(false, proto::Gate{}, droplet(), nullptr, eleven).heading_setpoint_rad, sp - step, 1e-6f);
+  // TRAVERSE steers off as well.
+  const proto::ControlOutput t = c.update(true, door_with(0.0f, 0.7f), droplet());
+  ASSERT_EQ(t.state, FlightState::kTraverse);
+  EXPECT_NEAR(c.update(false, proto::Gate{}, droplet(), nullptr, right_post).heading_setpoint_rad,
+              t.heading_setpoint_rad + step, 1e-6f);
+  // EXPLORE leaves obstacles to the droplet: the path points change nothing there.
+  Controller e;
+  e.configure(p);
+  const proto::ControlOutput x = e.update(false, proto::Gate{}, droplet(), nullptr, left_post);
+  EXPECT_EQ(x.state, FlightState::kExplore);
+  EXPECT_EQ(x.turn_rate_rps, 0.0f);
+  EXPECT_EQ(x.heading_setpoint_rad, 0.0f);
 }
 
 TEST(Control, ExploreIntegratesDropletRateAndResets) {

@@ -205,5 +205,91 @@ TEST(Droplet, ClearsAfterClearFrames) {
   }
 }
 
+
+TEST(Droplet, EscalatesToTheFastestTurnOnceTheCircleStaysBlocked) {
+  const testing::SmoothTexture tex(95, 2.0);
+  Params p;
+  g_droplet.configure(p);
+  // Half the field of view, atan(64 / 116.9) = 0.50 rad, at 1 rad/s and 26 Hz: 13 frames.
+  EXPECT_EQ(g_droplet.escalate_frames(), 13);
+  for (int round = 0; round < 2; ++round) {
+    for (int k = 1; k <= 20; ++k) {
+      const proto::DropletOutput o = wall_frame(tex, p, 0.8, false);
+      ASSERT_EQ(o.phase, proto::DropletPhase::kAvoiding) << k;
+      EXPECT_FLOAT_EQ(o.turn_rate_rps, k < 13 ? p.avoid_rate_rps : p.max_turn_rate_rps) << round << " " << k;
+    }
+    // One clear frame ends the escalation: CLEARING turns at the nominal rate, and the next
+    // blocked stretch counts its 13 frames afresh.
+    const proto::DropletOutput c = wall_frame(tex, p, 3.0, false);
+    EXPECT_EQ(c.phase, proto::DropletPhase::kClearing);
+    EXPECT_FLOAT_EQ(c.turn_rate_rps, p.avoid_rate_rps);
+  }
+  // Another airframe and nominal rate: round(0.50 / 0.5 / 0.05) = 20 frames.
+  p.avoid_rate_rps = 0.5f;
+  p.max_turn_rate_rps = 2.5f;
+  p.frame_period_s = 0.05f;
+  g_droplet.configure(p);
+  EXPECT_EQ(g_droplet.escalate_frames(), 20);
+}
+
+// The path tube straight from its definition (droplet.h "Path points"), in the table's own
+// disparity units: a match of value dv at (u, v) lies at Z = f B 16 / dv.
+bool inside_path(const Params& p, int u, int v, int dv) {
+  const double Z = p.focal_px * p.baseline_m * kDisparityScale / dv;
+  const double X = (u - 63.5) * Z / p.focal_px, Y = (v - 47.5) * Z / p.focal_px;
+  const double reach = p.speed_mps * p.reaction_time_s + p.speed_mps / p.avoid_rate_rps + p.margin_m;
+  return std::abs(X) < p.margin_m && std::abs(Y) < p.half_height_m && Z < reach;
+}
+
+TEST(Droplet, PathTableIsTheStraightTube) {
+  for (int variant = 0; variant < 2; ++variant) {
+    Params p;
+    if (variant == 1) {
+      p.margin_m = 0.2f;
+      p.half_height_m = 0.3f;
+      p.avoid_rate_rps = 1.5f;
+    }
+    DropletTable t;
+    build_path_table(p, &t);
+    int inside = 0, boundary = 0;
+    for (int v = 0; v < kHeight; ++v)
+      for (int u = 0; u < kWidth; ++u)
+        for (int dv = 1; dv < 20 * kDisparityScale; ++dv) {
+          const bool table_in = dv > t.at(u, v);
+          const bool geom_in = inside_path(p, u, v, dv);
+          inside += geom_in;
+          if (table_in == geom_in) continue;
+          // Rounding a threshold to the nearest unit can only flip a value next to it.
+          ++boundary;
+          ASSERT_NE(inside_path(p, u, v, dv - 1), inside_path(p, u, v, dv + 1)) << u << " " << v << " " << dv;
+        }
+    EXPECT_GT(inside, 10000) << variant;
+    EXPECT_LT(boundary, inside / 50) << variant;
+  }
+}
+
+TEST(Droplet, PathPointsArePerImageHalfAndOnlyNearTheLine) {
+  Params p;
+  g_droplet.configure(p);
+  const double fb16 = p.focal_px * p.baseline_m * kDisparityScale;
+  const auto value_at = [&](double Z) { return static_cast<std::uint16_t>(std::lround(fb16 / Z)); };
+  std::fill(std::begin(g_map.value), std::end(g_map.value), std::uint16_t{0});
+  // A door post 0.15 m left of the line at 0.8 m (in the tube), three rows of it.
+  for (int v = 40; v < 43; ++v) g_map.value[v * kWidth + 42] = value_at(0.8);  // X = -0.15 m
+  // In the tube's columns but beyond its reach (1.28 m), or beside it (X = +0.5 m at 1 m): not counted.
+  g_map.value[47 * kWidth + 70] = value_at(1.6);
+  g_map.value[47 * kWidth + 122] = value_at(1.0);
+  // One on the right within the tube: X = +0.09 m at 1.0 m.
+  g_map.value[50 * kWidth + 74] = value_at(1.0);
+  g_droplet.update(g_map);
+  EXPECT_EQ(g_droplet.path_points().left, 3);
+  EXPECT_EQ(g_droplet.path_points().right, 1);
+  // On the line but high above it (row 0 at 1.2 m: Y = -0.49 m): outside the tube's height.
+  std::fill(std::begin(g_map.value), std::end(g_map.value), std::uint16_t{0});
+  g_map.value[0 * kWidth + 60] = value_at(1.2);
+  g_droplet.update(g_map);
+  EXPECT_EQ(g_droplet.path_points().left + g_droplet.path_points().right, 0);
+}
+
 }  // namespace
 }  // namespace stereohil::core

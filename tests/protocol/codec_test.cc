@@ -142,7 +142,7 @@ TEST(Codec, PayloadSizes) {
   // The byte counts PROTOCOL.md tabulates.
   EXPECT_EQ(max_payload_size<Hello>(), 12u);
   EXPECT_EQ(max_payload_size<BoardInfo>(), 90u);
-  EXPECT_EQ(max_payload_size<Configure>(), 97u);
+  EXPECT_EQ(max_payload_size<Configure>(), 101u);
   EXPECT_EQ(max_payload_size<Ack>(), 6u);
   EXPECT_EQ(max_payload_size<FramePair>(), 28u + kFramePairBytes);
   EXPECT_EQ(max_payload_size<Result>(), 115u + 41u * kMaxGates);

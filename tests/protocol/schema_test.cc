@@ -19,7 +19,7 @@ namespace {
 // changed: if that was deliberate, update this constant AND the hash and schema text quoted in
 // protocol/PROTOCOL.md, regenerate the golden vectors (ninja protocol_golden_regen), and say so
 // in the commit: every host and board must then be rebuilt together.
-constexpr std::uint32_t kPinnedSchemaHash = 0x5410935Eu;
+constexpr std::uint32_t kPinnedSchemaHash = 0x0350756Fu;
 
 TEST(Schema, HashIsPinned) {
   EXPECT_EQ(kSchemaHash, kPinnedSchemaHash)

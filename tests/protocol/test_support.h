@@ -93,7 +93,8 @@ inline bool equal(const AlgorithmParams& a, const AlgorithmParams& b) {
          STEREOHIL_SAME(door_confirm_frames) && STEREOHIL_SAME(door_close_height_rad) &&
          STEREOHIL_SAME(traverse_time_s) && STEREOHIL_SAME(offset_angle_rad) &&
          STEREOHIL_SAME(offset_time_s) && STEREOHIL_SAME(frame_period_s) &&
-         STEREOHIL_SAME(heading_gain_per_s) && STEREOHIL_SAME(gray_ratio_q8);
+         STEREOHIL_SAME(heading_gain_per_s) && STEREOHIL_SAME(gray_ratio_q8) &&
+         STEREOHIL_SAME(max_turn_rate_rps);
 }
 inline bool equal(const Configure& a, const Configure& b) { return equal(a.params, b.params); }
 inline bool equal(const Ack& a, const Ack& b) {
@@ -242,6 +243,7 @@ inline void randomize(Rng& r, AlgorithmParams* m) {
   m->frame_period_s = r.f32();
   m->heading_gain_per_s = r.f32();
   m->gray_ratio_q8 = r.u8();
+  m->max_turn_rate_rps = r.f32();
 }
 inline void randomize(Rng& r, Configure* m) { randomize(r, &m->params); }
 inline void randomize(Rng& r, Ack* m) {

@@ -18,6 +18,12 @@ float heading_change(float to, float from) {
   return d;
 }
 
+// A door being approached only grows and moves little between frames; a smaller one, or one that
+// jumps, is another door (the one facing it across a corridor, a door seen through this one). The
+// jump bound is twice the bearing change of a frame at 1.8 rad/s plus the detector's bearing noise.
+constexpr float kSameDoorGrowth = 0.85f;
+constexpr float kSameDoorJumpRad = 0.2f;
+
 std::uint32_t frames_for(float seconds, float dt) {
   const int n = round_to_int(seconds / dt);
   return n < 1 ? 1u : static_cast<std::uint32_t>(n);
@@ -31,7 +37,9 @@ void Controller::configure(const Params& p) {
   close_height_ = p.door_close_height_rad;
   offset_angle_ = p.offset_angle_rad;
   dt_ = p.frame_period_s;
-  rate_limit_ = p.avoid_rate_rps;
+  rate_limit_ = p.max_turn_rate_rps;
+  path_step_ = p.max_turn_rate_rps * p.frame_period_s;
+  path_min_ = p.inside_threshold;
   gain_ = p.heading_gain_per_s;
   confirm_frames_ = p.door_confirm_frames;
   traverse_frames_ = frames_for(p.traverse_time_s, dt_);
@@ -47,6 +55,21 @@ void Controller::reset() {
   setpoint_ = 0.0f;
   anchored_ = false;
   last_measured_ = 0.0f;
+  door_height_ = 0.0f;
+  door_bearing_ = 0.0f;
+}
+
+void Controller::steer_off_path(const PathPoints& path) {
+  if (path.left + path.right <= path_min_) return;
+  // Points on the left (image x < 64) -> turn right (negative), and vice versa.
+  setpoint_ += path.left > path.right ? -path_step_ : path_step_;
+}
+
+void Controller::follow_door(const proto::Gate& door) {
+  const float target = heading_ - door.bearing_rad;
+  setpoint_ += alpha_ * (target - setpoint_);
+  door_height_ = door.height_rad;
+  door_bearing_ = door.bearing_rad;
 }
 
 float Controller::hold_rate() const {
@@ -58,7 +81,8 @@ float Controller::loop_rate(float feed_forward) const {
 }
 
 proto::ControlOutput Controller::update(bool door_valid, const proto::Gate& door,
-                                        const proto::DropletOutput& droplet, const float* measured) {
+                                        const proto::DropletOutput& droplet, const float* measured,
+                                        const PathPoints& path) {
   using proto::FlightState;
   if (measured != nullptr) {
     // Only the change is used: the IMU's zero is arbitrary and its heading may be wrapped.
@@ -111,9 +135,9 @@ proto::ControlOutput Controller::update(bool door_valid, const proto::Gate& door
       break;
     }
     case FlightState::kTrackDoor: {
+      steer_off_path(path);
       if (door_valid) {
-        const float target = heading_ - door.bearing_rad;
-        setpoint_ += alpha_ * (target - setpoint_);
+        follow_door(door);
         if (door.height_rad >= close_height_) {
           state_ = FlightState::kTraverse;
           frames_in_state_ = 0;
@@ -128,6 +152,12 @@ proto::ControlOutput Controller::update(bool door_valid, const proto::Gate& door
       break;
     }
     case FlightState::kTraverse:
+      if (door_valid && door.height_rad >= kSameDoorGrowth * door_height_ &&
+          fabs_f(door.bearing_rad - door_bearing_) < kSameDoorJumpRad) {
+        follow_door(door);
+      }
+      steer_off_path(path);
+      [[fallthrough]];
     case FlightState::kOffset: {
       if (closed) {
         rate = loop_rate(0.0f);

@@ -72,9 +72,34 @@ void build_droplet_table(const Params& p, DropletTable* table) {
   }
 }
 
+void build_path_table(const Params& p, DropletTable* table) {
+  const float scale = static_cast<float>(kDisparityScale);
+  const float reach = p.speed_mps * p.reaction_time_s + p.speed_mps / p.avoid_rate_rps + p.margin_m;
+  const std::uint16_t near = threshold_of_depth(p.focal_px * p.baseline_m * scale, reach);
+  for (int x = 0; x < kWidth; ++x) {
+    // |X| < margin  <=>  d > |u - cx| * B / margin; no tube at all with a zero margin.
+    const float lateral = fabs_f(static_cast<float>(x) - kCx) * p.baseline_m * scale;
+    std::uint16_t t = kDropletNever;
+    if (p.margin_m > 0.0f) {
+      const float d = lateral / p.margin_m;
+      t = d >= 65534.0f ? static_cast<std::uint16_t>(65534) : static_cast<std::uint16_t>(round_to_int(d));
+    }
+    table->column[x] = t > near ? t : near;
+  }
+  for (int y = 0; y < kHeight; ++y) {
+    const float d = fabs_f(static_cast<float>(y) - kCy) * p.baseline_m * scale / p.half_height_m;
+    table->row[y] = d >= 65534.0f ? static_cast<std::uint16_t>(65534) : static_cast<std::uint16_t>(round_to_int(d));
+  }
+}
+
 void Droplet::configure(const Params& p) {
   build_droplet_table(p, &table_);
+  build_path_table(p, &path_table_);
   avoid_rate_ = p.avoid_rate_rps;
+  max_rate_ = p.max_turn_rate_rps;
+  const float half_fov = atan2_f(0.5f * static_cast<float>(kWidth), p.focal_px);
+  const int frames = round_to_int(half_fov / p.avoid_rate_rps / p.frame_period_s);
+  escalate_frames_ = static_cast<std::uint16_t>(frames < 1 ? 1 : (frames > 65535 ? 65535 : frames));
   inside_threshold_ = p.inside_threshold;
   min_side_matches_ = p.min_side_matches;
   clear_frames_ = p.clear_frames;
@@ -85,6 +110,8 @@ void Droplet::reset() {
   phase_ = proto::DropletPhase::kStraight;
   dir_ = 1;
   clear_count_ = 0;
+  occupied_streak_ = 0;
+  path_ = PathPoints{};
 }
 
 std::uint16_t Droplet::threshold(int x, int y) const {
@@ -96,83 +123,101 @@ static_assert(kWidth % 4 == 0, "rows are tested four entries at a time");
 
 namespace {
 
-// One entry: a match, and inside the droplet when above max(column, row) threshold.
-inline void count_entry(std::uint32_t d, std::uint32_t col_t, std::uint32_t row_t, int* n, int* in) {
+// Tallies of one image half.
+struct Counts {
+  int matches = 0;
+  int inside = 0;  // inside the droplet
+  int path = 0;    // inside the straight-path tube
+};
+
+// One entry: a match; inside the droplet when above max(column, row) of its table, and in the
+// path tube when above max(column, row) of the path table.
+inline void count_entry(std::uint32_t d, std::uint32_t col_t, std::uint32_t row_t, std::uint32_t path_col_t,
+                        std::uint32_t path_row_t, Counts* c) {
   if (d == 0) return;
-  ++*n;
-  if (d > row_t && d > col_t) ++*in;
+  ++c->matches;
+  if (d > row_t && d > col_t) ++c->inside;
+  if (d > path_row_t && d > path_col_t) ++c->path;
 }
 
-// Entries x0 .. x1 - 1 of one row: matches into *n, those inside the droplet into *in. The map is
-// sparse (about 12 % of the pixels on textured scenes), so four entries are first tested as two
-// words.
-template <bool kMirrored>
-inline void count_span(const std::uint16_t* drow, const DropletTable& table, std::uint32_t row_t, int x0,
-                       int x1, int* n, int* in) {
-  int matches = *n;
-  int inside = *in;
-  for (int x = x0; x < x1; x += 4) {
+// Entries kX0 .. kX0 + 63 of row y (one image half; the half is a template argument so the call
+// keeps to the five register arguments, without a stack push). The map is sparse (about 12 % of the pixels on textured scenes),
+// so four entries are first tested as two words; the path tube is tested in the same pass, which
+// costs the board about a tenth of a second pass over the map.
+template <bool kMirrored, int kX0>
+inline void count_span(const std::uint16_t* drow, const DropletTable& table, const DropletTable& path, int y,
+                       Counts* out) {
+  Counts c = *out;
+  const std::uint32_t row_t = table.row[y];
+  const std::uint32_t path_row_t = path.row[y];
+  for (int x = kX0; x < kX0 + kWidth / 2; x += 4) {
     std::uint32_t w0;
     std::uint32_t w1;
     __builtin_memcpy(&w0, drow + x, 4);
     __builtin_memcpy(&w1, drow + x + 2, 4);
     if ((w0 | w1) == 0) continue;
-    const std::uint16_t* c = table.column + (kMirrored ? kWidth - 4 - x : x);
-    count_entry(w0 & 0xFFFFu, c[kMirrored ? 3 : 0], row_t, &matches, &inside);
-    count_entry(w0 >> 16, c[kMirrored ? 2 : 1], row_t, &matches, &inside);
-    count_entry(w1 & 0xFFFFu, c[kMirrored ? 1 : 2], row_t, &matches, &inside);
-    count_entry(w1 >> 16, c[kMirrored ? 0 : 3], row_t, &matches, &inside);
+    const std::uint16_t* t = table.column + (kMirrored ? kWidth - 4 - x : x);
+    const std::uint16_t* q = path.column + x;
+    count_entry(w0 & 0xFFFFu, t[kMirrored ? 3 : 0], row_t, q[0], path_row_t, &c);
+    count_entry(w0 >> 16, t[kMirrored ? 2 : 1], row_t, q[1], path_row_t, &c);
+    count_entry(w1 & 0xFFFFu, t[kMirrored ? 1 : 2], row_t, q[2], path_row_t, &c);
+    count_entry(w1 >> 16, t[kMirrored ? 0 : 3], row_t, q[3], path_row_t, &c);
   }
-  *n = matches;
-  *in = inside;
+  *out = c;
 }
 
-// Counts the matches per image half and those inside the droplet; the turn direction picks the
-// column table's orientation once per frame, not per match.
+// Counts per image half (x < 64 | x >= 64); the turn direction picks the droplet table's
+// orientation once per frame, not per match (the path tube does not depend on it).
 template <bool kMirrored>
-void count_matches(const DisparityMap& map, const DropletTable& table, int* inside, int* left, int* right) {
-  int in = 0;
-  int n_left = 0;
-  int n_right = 0;
+void count_matches(const DisparityMap& map, const DropletTable& table, const DropletTable& path, Counts* left,
+                   Counts* right) {
+  Counts l;
+  Counts r;
   for (int y = 0; y < kHeight; ++y) {
     const std::uint16_t* drow = map.value + y * kWidth;
-    const std::uint32_t row_t = table.row[y];
-    count_span<kMirrored>(drow, table, row_t, 0, kWidth / 2, &n_left, &in);
-    count_span<kMirrored>(drow, table, row_t, kWidth / 2, kWidth, &n_right, &in);
+    count_span<kMirrored, 0>(drow, table, path, y, &l);
+    count_span<kMirrored, kWidth / 2>(drow, table, path, y, &r);
   }
-  *inside = in;
-  *left = n_left;
-  *right = n_right;
+  *left = l;
+  *right = r;
 }
 
 }  // namespace
 
 proto::DropletOutput Droplet::update(const DisparityMap& map) {
-  int inside = 0;
-  int left = 0;
-  int right = 0;
+  Counts l;
+  Counts r;
   if (dir_ < 0) {
-    count_matches<true>(map, table_, &inside, &left, &right);
+    count_matches<true>(map, table_, path_table_, &l, &r);
   } else {
-    count_matches<false>(map, table_, &inside, &left, &right);
+    count_matches<false>(map, table_, path_table_, &l, &r);
   }
+  const int inside = l.inside + r.inside;
+  const int left = l.matches;
+  const int right = r.matches;
+  path_.left = static_cast<std::uint16_t>(l.path);
+  path_.right = static_cast<std::uint16_t>(r.path);
 
   const bool low_texture = left < min_side_matches_ || right < min_side_matches_;
   const bool occupied = inside > inside_threshold_ || low_texture;
   if (occupied) {
     phase_ = proto::DropletPhase::kAvoiding;
     clear_count_ = 0;
-  } else if (phase_ != proto::DropletPhase::kStraight) {
-    if (clear_count_ < 255) ++clear_count_;
-    phase_ = clear_count_ >= clear_frames_ ? proto::DropletPhase::kStraight
-                                           : proto::DropletPhase::kClearing;
+    if (occupied_streak_ < 65535) ++occupied_streak_;
+  } else {
+    occupied_streak_ = 0;
+    if (phase_ != proto::DropletPhase::kStraight) {
+      if (clear_count_ < 255) ++clear_count_;
+      phase_ = clear_count_ >= clear_frames_ ? proto::DropletPhase::kStraight
+                                             : proto::DropletPhase::kClearing;
+    }
   }
 
   proto::DropletOutput o;
   o.phase = phase_;
   o.turn_direction = dir_;
-  o.turn_rate_rps =
-      phase_ == proto::DropletPhase::kStraight ? 0.0f : static_cast<float>(dir_) * avoid_rate_;
+  const float rate = occupied_streak_ >= escalate_frames_ ? max_rate_ : avoid_rate_;
+  o.turn_rate_rps = phase_ == proto::DropletPhase::kStraight ? 0.0f : static_cast<float>(dir_) * rate;
   o.low_texture = low_texture ? 1 : 0;
   o.points_inside = static_cast<std::uint16_t>(inside);
   o.matches_left = static_cast<std::uint16_t>(left);

@@ -27,7 +27,8 @@ proto::Status validate(const Params& p) {
       positive(p.bearing_lpf_alpha, 1.0f) && in(p.max_heading_error_rad, 0.0f, 3.2f) &&
       in(p.door_close_height_rad, 0.0f, 3.2f) && in(p.traverse_time_s, 0.0f, 600.0f) &&
       in(p.offset_angle_rad, -3.2f, 3.2f) && in(p.offset_time_s, 0.0f, 600.0f) &&
-      positive(p.frame_period_s, 1.0f) && in(p.heading_gain_per_s, 0.0f, 100.0f);
+      positive(p.frame_period_s, 1.0f) && in(p.heading_gain_per_s, 0.0f, 100.0f) &&
+      in(p.max_turn_rate_rps, p.avoid_rate_rps, 10.0f);
   return ok ? proto::Status::kOk : proto::Status::kBadValue;
 }
 

@@ -43,7 +43,8 @@ void Pipeline::process(const std::uint8_t* left, const std::uint8_t* right, std:
   const std::uint64_t t2 = board_clock_now();
   const GateDetection det = detect_gates(left, params_, rng_, out->gates, &gate_ws_);
   const std::uint64_t t3 = board_clock_now();
-  const proto::ControlOutput ctl = control_.update(det.door_found, det.door, drop, measured_heading);
+  const proto::ControlOutput ctl = control_.update(det.door_found, det.door, drop, measured_heading,
+                                                        droplet_.path_points());
   const std::uint64_t t4 = board_clock_now();
 
   gate_stats_ = det.stats;

@@ -151,6 +151,10 @@ struct AlgorithmParams {
   // about 20 px), so the range follows auto-exposure gain and vignetting; 0 = the fixed range
   // gray_min..gray_max (docs/DESIGN.md "Snake-gate").
   std::uint8_t gray_ratio_q8 = 115;  // 0.45
+  // 3.2 / 3.5 The airframe's fastest turn, rad/s: the limit of every turn-rate command, and the
+  // escape turn's rate once the droplet has stayed occupied for the frames the avoid_rate_rps turn
+  // takes to sweep half the field of view (docs/DESIGN.md "Droplet"). >= avoid_rate_rps.
+  float max_turn_rate_rps = 1.8f;
 };
 
 struct Configure {

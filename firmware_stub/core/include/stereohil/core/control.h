@@ -21,7 +21,7 @@
 //              +-max_heading_error_rad of the heading (the integrator cap: it binds when the
 //              vehicle turns slower than commanded). r == 0: set-point = heading, turn_rate 0.
 //  other states: turn_rate = K * (set-point - heading).
-//  Every turn rate is limited to +-avoid_rate_rps.
+//  Every turn rate is limited to +-max_turn_rate_rps (the airframe's fastest turn).
 // Without a measured heading the estimate is the integral of the command itself, so the loop is
 // open and the rates are the ones below (the estimate cannot see a vehicle that lags).
 //
@@ -29,12 +29,17 @@
 //  EXPLORE     turn_rate = droplet rate. The rate is integrated into the set-point, which is held
 //              within +-max_heading_error_rad of the heading; a zero rate resets the set-point to
 //              the heading. door_confirm_frames consecutive frames with a door -> TRACK_DOOR.
-//  TRACK_DOOR  droplet ignored. With a door: set-point += alpha * ((heading - bearing) - set-point)
-//              (low-pass; without a door the set-point holds: heading lock on the last door).
-//              turn_rate = (set-point - heading) / frame_period, limited to +-avoid_rate_rps. A door
-//              with height_rad >= door_close_height_rad -> TRAVERSE.
-//  TRAVERSE    holds the set-point for round(traverse_time_s / frame_period_s) frames (>= 1),
-//              then -> OFFSET.
+//  TRACK_DOOR  droplet ignored. Path points first (below), then with a door:
+//              set-point += alpha * ((heading - bearing) - set-point) (low-pass; without a door the
+//              set-point holds: heading lock on the last door). turn_rate = (set-point - heading) /
+//              frame_period. A door with height_rad >= door_close_height_rad -> TRAVERSE.
+//  TRAVERSE    lasts round(traverse_time_s / frame_period_s) frames (>= 1), then -> OFFSET. A
+//              door that is the same door (height_rad >= 0.85 x the last followed door's, bearing
+//              within 0.2 rad of its) is still followed as in TRACK_DOOR; then path points.
+//  Path points (TRACK_DOOR, TRAVERSE; Droplet "path points"): more than inside_threshold
+//              matches in the straight-path tube -> set-point -= max_turn_rate_rps * frame_period
+//              when more of them are on the left half, += when not: the vehicle steers off a door
+//              post or a wall in its path while the droplet is off.
 //  OFFSET      on entry set-point -= droplet.turn_direction * offset_angle_rad (away from the side
 //              the droplet would escape to), held for round(offset_time_s / frame_period_s) frames
 //              (>= 1), then -> EXPLORE.
@@ -42,6 +47,7 @@
 #pragma once
 #include <cstdint>
 
+#include "stereohil/core/droplet.h"
 #include "stereohil/core/params.h"
 
 namespace stereohil::core {
@@ -51,8 +57,10 @@ class Controller {
   void configure(const Params& p);  // p must be valid; resets the state
   void reset();
   // measured: the autopilot's heading for this frame, rad (nullptr: none, dead reckoning).
+  // path: this frame's Droplet::path_points().
   proto::ControlOutput update(bool door_valid, const proto::Gate& door,
-                              const proto::DropletOutput& droplet, const float* measured = nullptr);
+                              const proto::DropletOutput& droplet, const float* measured = nullptr,
+                              const PathPoints& path = PathPoints{});
 
   float heading_estimate() const { return heading_; }
   proto::FlightState state() const { return state_; }
@@ -63,13 +71,17 @@ class Controller {
  private:
   float hold_rate() const;
   float loop_rate(float feed_forward) const;
+  void steer_off_path(const PathPoints& path);
+  void follow_door(const proto::Gate& door);
 
   float alpha_ = 0.3f;
   float max_error_ = 0.5f;
   float close_height_ = 0.6f;
   float offset_angle_ = 0.785398f;
   float dt_ = 1.0f / 26.0f;
-  float rate_limit_ = 1.0f;
+  float rate_limit_ = 1.8f;
+  float path_step_ = 1.8f / 26.0f;
+  std::uint16_t path_min_ = 10;
   float gain_ = 2.0f;
   std::uint8_t confirm_frames_ = 3;
   std::uint32_t traverse_frames_ = 130;
@@ -82,6 +94,8 @@ class Controller {
   float setpoint_ = 0.0f;
   bool anchored_ = false;      // last_measured_ holds the previous frame's measurement
   float last_measured_ = 0.0f;
+  float door_height_ = 0.0f;   // the door last followed (TRACK_DOOR, TRAVERSE)
+  float door_bearing_ = 0.0f;
 };
 
 }  // namespace stereohil::core

@@ -28,6 +28,19 @@
 // have been seen; the frame that completes them reports STRAIGHT with rate 0 (clear_frames = 0 or
 // 1: straight on the first clear frame). The turn direction starts at +1 (left) and is kept:
 // escaping always to the same side means the circle that was checked is the one that is flown.
+//
+// Escalation: the droplet clears within the turn through half the field of view (atan(64 / f),
+// 0.50 rad) when the checked circle is free. Still occupied after that many frames at
+// avoid_rate_rps (round(atan(64 / f) / avoid_rate_rps / frame_period_s), 13 by default), the
+// circle is blocked (a room or corridor narrower than the escape circle, an obstacle beside the
+// vehicle that the camera never saw), so from that frame on the turn goes at max_turn_rate_rps,
+// the airframe's fastest, whose circle is the smallest there is. Any clear frame ends it.
+//
+// Path points: matches in the tube the vehicle flies when it holds its heading: |X| < margin_m
+// sideways, |Y| < half_height_m, Z < D + R (the droplet's reach). X = (u - 63.5) * B / d and
+// Y = (v - 47.5) * B / d need no division per match: the tube is again max(column[u], row[v])
+// of a table (path_table()). Counted per image half; the controller steers away from them while
+// the droplet is off (TRACK_DOOR, TRAVERSE: a door post, a wall behind the door).
 #pragma once
 #include <cstdint>
 
@@ -55,6 +68,16 @@ float droplet_exit_depth(const Params& p, float u, float v, int dir);
 // p must be valid (validate()).
 void build_droplet_table(const Params& p, DropletTable* table);
 
+// Matches inside the straight-path tube, per image half (x < 64 | x >= 64).
+struct PathPoints {
+  std::uint16_t left = 0;
+  std::uint16_t right = 0;
+};
+
+// The path tube's table (p valid): in the tube when the disparity value is strictly greater than
+// max(column[u], row[v]).
+void build_path_table(const Params& p, DropletTable* table);
+
 class Droplet {
  public:
   void configure(const Params& p);  // p must be valid; builds the table, resets the state
@@ -62,12 +85,22 @@ class Droplet {
   proto::DropletOutput update(const DisparityMap& map);
 
   const DropletTable& table() const { return table_; }
+  const DropletTable& path_table() const { return path_table_; }
+  // This frame's path points (update() counts them).
+  PathPoints path_points() const { return path_; }
+  // Occupied frames after which the turn escalates to max_turn_rate_rps.
+  std::uint16_t escalate_frames() const { return escalate_frames_; }
   // Threshold of pixel (x, y) for the current turn direction.
   std::uint16_t threshold(int x, int y) const;
 
  private:
   DropletTable table_{};
+  DropletTable path_table_{};
   float avoid_rate_ = 1.0f;
+  float max_rate_ = 1.8f;
+  std::uint16_t escalate_frames_ = 13;
+  std::uint16_t occupied_streak_ = 0;
+  PathPoints path_;
   std::uint16_t inside_threshold_ = 0;
   std::uint16_t min_side_matches_ = 0;
   std::uint8_t clear_frames_ = 0;

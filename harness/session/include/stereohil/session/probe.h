@@ -30,7 +30,7 @@ struct BoardIdentity {
 BoardIdentity probe_board(boost::asio::io_context& io, transport::ByteStream& stream,
                           std::chrono::milliseconds timeout = std::chrono::milliseconds(2000));
 
-// "0.1.0 (build abc123), schema 0x5410935E" or the mismatch / error, for people.
+// "0.1.0 (build abc123), schema 0x0350756F" or the mismatch / error, for people.
 std::string describe(const BoardIdentity& id);
 
 }  // namespace stereohil::session

@@ -100,7 +100,7 @@ static_assert(raw_value(ErrorCode::kBadFrame) == 1 && raw_value(ErrorCode::kBadV
 // golden vectors, and bump the pinned schema hash in tests/protocol/schema_test.cc.
 static_assert(sizeof(Hello) == 16, "Hello changed: update Layout<Hello>");
 static_assert(sizeof(BoardInfo) == 96, "BoardInfo changed: update Layout<BoardInfo>");
-static_assert(sizeof(AlgorithmParams) == 108, "AlgorithmParams changed: update its Layout");
+static_assert(sizeof(AlgorithmParams) == 112, "AlgorithmParams changed: update its Layout");
 static_assert(sizeof(Ack) == 12, "Ack changed: update Layout<Ack>");
 static_assert(sizeof(FramePair) == (sizeof(void*) == 8 ? 48 : 40), "FramePair changed: update Layout<FramePair>");
 static_assert(sizeof(Gate) == 44, "Gate changed: update Layout<Gate>");
@@ -158,6 +158,7 @@ struct Layout<AlgorithmParams> {
     v.field(m.frame_period_s, "frame_period_s");
     v.field(m.heading_gain_per_s, "heading_gain_per_s");
     v.field(m.gray_ratio_q8, "gray_ratio_q8");
+    v.field(m.max_turn_rate_rps, "max_turn_rate_rps");
   }
 };
 
