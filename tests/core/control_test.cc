@@ -191,6 +191,12 @@ TEST(Control, PathPointsSteerOffWhileTheDropletIsOff) {
   ASSERT_EQ(t.state, FlightState::kTraverse);
   EXPECT_NEAR(c.update(false, proto::Gate{}, droplet(), nullptr, right_post).heading_setpoint_rad,
               t.heading_setpoint_rad + step, 1e-6f);
+  // A wall across the path (both halves blocked) ends TRAVERSE: EXPLORE, the droplet's again.
+  const PathPoints wall{11, 11}, one_side{40, 10};
+  EXPECT_EQ(c.update(false, proto::Gate{}, droplet(), nullptr, one_side).state, FlightState::kTraverse);
+  const proto::ControlOutput w = c.update(false, proto::Gate{}, droplet(1.0f), nullptr, wall);
+  EXPECT_EQ(w.state, FlightState::kExplore);
+  EXPECT_GT(w.turn_rate_rps, 0.0f);  // the droplet's turn from this very frame
   // EXPLORE leaves obstacles to the droplet: the path points change nothing there.
   Controller e;
   e.configure(p);

@@ -93,8 +93,14 @@ proto::ControlOutput Controller::update(bool door_valid, const proto::Gate& door
     anchored_ = false;
   }
   const bool closed = measured != nullptr;
-  // Timed states end at the start of the frame after their last one.
-  if (state_ == FlightState::kTraverse && frames_in_state_ >= traverse_frames_) {
+  // Timed states end at the start of the frame after their last one. A TRAVERSE whose path is
+  // blocked in both image halves has a wall across it, not a door post beside it: through the door
+  // (or there never was one), obstacles are the droplet's again.
+  if (state_ == FlightState::kTraverse && path.left > path_min_ && path.right > path_min_) {
+    state_ = FlightState::kExplore;
+    frames_in_state_ = 0;
+    door_streak_ = 0;
+  } else if (state_ == FlightState::kTraverse && frames_in_state_ >= traverse_frames_) {
     state_ = FlightState::kOffset;
     frames_in_state_ = 0;
     setpoint_ -= static_cast<float>(droplet.turn_direction) * offset_angle_;

@@ -33,7 +33,9 @@
 //              set-point += alpha * ((heading - bearing) - set-point) (low-pass; without a door the
 //              set-point holds: heading lock on the last door). turn_rate = (set-point - heading) /
 //              frame_period. A door with height_rad >= door_close_height_rad -> TRAVERSE.
-//  TRAVERSE    lasts round(traverse_time_s / frame_period_s) frames (>= 1), then -> OFFSET. A
+//  TRAVERSE    lasts round(traverse_time_s / frame_period_s) frames (>= 1), then -> OFFSET; it
+//              ends at once, -> EXPLORE, when more than inside_threshold path points lie in each
+//              image half (a wall across the path: the door is behind, or was never there). A
 //              door that is the same door (height_rad >= 0.85 x the last followed door's, bearing
 //              within 0.2 rad of its) is still followed as in TRACK_DOOR; then path points.
 //  Path points (TRACK_DOOR, TRAVERSE; Droplet "path points"): more than inside_threshold
