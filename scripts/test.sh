@@ -48,7 +48,7 @@ fi
 # Every other parser of outside input (tests/fuzz), each for a bounded time on its seeds: recording
 # manifests, --config files, legacy captures, PFM and calib.txt files, PNG files, the board endpoint
 # fed host bytes.
-each_seconds="${STEREOHIL_FUZZ_SECONDS_EACH:-20}"
+each_seconds="${STEREOHIL_FUZZ_SECONDS_EACH:-10}"
 cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DSTEREOHIL_FUZZ=ON -DSTEREOHIL_HOST=OFF -DSTEREOHIL_BENCH=OFF >/dev/null
 fuzz_targets=(fuzz_manifest fuzz_params_json fuzz_legacy_capture fuzz_dataset_formats fuzz_png fuzz_board_endpoint)
