@@ -48,10 +48,14 @@ float vertical_exit_depth(const Params& p, float v) {
   return bb > 0.0f ? p.half_height_m / bb : kHuge;
 }
 
+// A disparity value d >= 0 (kDisparityScale units) as a table threshold: rounded, below kDropletNever.
+std::uint16_t threshold_of_value(float d) {
+  return d >= 65534.0f ? static_cast<std::uint16_t>(65534) : static_cast<std::uint16_t>(round_to_int(d));
+}
+
 std::uint16_t threshold_of_depth(float fb, float z) {
   if (!(z > 0.0f)) return kDropletNever;
-  const float d = fb / z;
-  return d >= 65534.0f ? static_cast<std::uint16_t>(65534) : static_cast<std::uint16_t>(round_to_int(d));
+  return threshold_of_value(fb / z);
 }
 
 }  // namespace
@@ -79,16 +83,11 @@ void build_path_table(const Params& p, DropletTable* table) {
   for (int x = 0; x < kWidth; ++x) {
     // |X| < margin  <=>  d > |u - cx| * B / margin; no tube at all with a zero margin.
     const float lateral = fabs_f(static_cast<float>(x) - kCx) * p.baseline_m * scale;
-    std::uint16_t t = kDropletNever;
-    if (p.margin_m > 0.0f) {
-      const float d = lateral / p.margin_m;
-      t = d >= 65534.0f ? static_cast<std::uint16_t>(65534) : static_cast<std::uint16_t>(round_to_int(d));
-    }
+    const std::uint16_t t = p.margin_m > 0.0f ? threshold_of_value(lateral / p.margin_m) : kDropletNever;
     table->column[x] = t > near ? t : near;
   }
   for (int y = 0; y < kHeight; ++y) {
-    const float d = fabs_f(static_cast<float>(y) - kCy) * p.baseline_m * scale / p.half_height_m;
-    table->row[y] = d >= 65534.0f ? static_cast<std::uint16_t>(65534) : static_cast<std::uint16_t>(round_to_int(d));
+    table->row[y] = threshold_of_value(fabs_f(static_cast<float>(y) - kCy) * p.baseline_m * scale / p.half_height_m);
   }
 }
 
