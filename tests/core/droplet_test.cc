@@ -249,8 +249,9 @@ TEST(Droplet, PathTableIsTheStraightTube) {
       p.half_height_m = 0.3f;
       p.avoid_rate_rps = 1.5f;
     }
-    DropletTable t;
-    build_path_table(p, &t);
+    // The table the droplet counts with (configure builds it).
+    g_droplet.configure(p);
+    const DropletTable& t = g_droplet.path_table();
     int inside = 0, boundary = 0;
     for (int v = 0; v < kHeight; ++v)
       for (int u = 0; u < kWidth; ++u)
