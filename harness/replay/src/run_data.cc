@@ -1,6 +1,7 @@
 #include "stereohil/replay/run_data.h"
 
 #include "stereohil/board_spec.h"
+#include "stereohil/world/closed_loop.h"
 
 namespace stereohil::replay {
 namespace {
@@ -54,15 +55,7 @@ double RunData::time_s(std::int64_t seq) const {
   return static_cast<double>(seq) * board::kFramePeriodS;
 }
 
-const char* flight_state_name(int state) {
-  switch (static_cast<proto::FlightState>(state)) {
-    case proto::FlightState::kExplore: return "EXPLORE";
-    case proto::FlightState::kTrackDoor: return "TRACK_DOOR";
-    case proto::FlightState::kTraverse: return "TRAVERSE";
-    case proto::FlightState::kOffset: return "OFFSET";
-  }
-  return "none";
-}
+const char* flight_state_name(int state) { return world::flight_state_name(state); }
 
 RunData load_run_data(store::Store& store, std::int64_t run_id) {
   RunData d;

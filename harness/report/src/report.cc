@@ -451,6 +451,15 @@ std::string render_sweep_text(const nlohmann::json& w) {
     }
   }
   if (s.contains("interval")) t += "  interval: " + s.value("interval", "") + "\n";
+  if (s.contains("ends") && s["ends"].is_array() && !s["ends"].empty()) {
+    t += "  how the attempts ended (count, reason, what it was, the board's last flight state):\n";
+    for (const auto& e : s["ends"]) {
+      const std::string kind = e.value("object_kind", "");
+      const std::string state = e.value("board_state", "");
+      t += fmt::format("    {:>5}  {:<13} {:<12} {}\n", e.value("count", 0), e.value("reason", ""), kind.empty() ? "-" : kind,
+                       state.empty() ? "-" : state);
+    }
+  }
   return t;
 }
 

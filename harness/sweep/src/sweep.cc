@@ -2,12 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <chrono>
 #include <map>
 #include <mutex>
 #include <thread>
+#include <tuple>
 
 #include "stereohil/run/recorder.h"
 #include "stereohil/stats/inference.h"
@@ -83,6 +85,24 @@ nlohmann::json sweep_statistics(const std::vector<nlohmann::json>& summaries) {
     if (s.contains("snake_gate")) values["snake_gate.frames_budget_exhausted"].push_back(s["snake_gate"].value("frames_budget_exhausted", 0.0));
   }
   values.erase("mission.seed");  // what varies, not what is measured
+  // How the attempts ended, tallied by what ended them, what it was and what the board was doing.
+  std::map<std::tuple<std::string, std::string, std::string>, int> ends;
+  for (const auto& s : summaries) {
+    if (!s.contains("mission") || !s["mission"].is_object()) continue;
+    const nlohmann::json& log = s["mission"].value("attempt_log", nlohmann::json::array());
+    if (!log.is_array()) continue;
+    for (const auto& a : log) {
+      if (!a.is_object()) continue;
+      ++ends[{a.value("reason", ""), a.value("object_kind", ""), a.value("board_state", "")}];
+    }
+  }
+  std::vector<std::pair<std::tuple<std::string, std::string, std::string>, int>> by_count(ends.begin(), ends.end());
+  std::stable_sort(by_count.begin(), by_count.end(), [](const auto& x, const auto& y) { return x.second > y.second; });
+  nlohmann::json end_rows = nlohmann::json::array();
+  for (const auto& [key, n] : by_count) {
+    end_rows.push_back({{"reason", std::get<0>(key)}, {"object_kind", std::get<1>(key)},
+                        {"board_state", std::get<2>(key)}, {"count", n}});
+  }
   nlohmann::json figures = nlohmann::json::object();
   for (const auto& [name, v] : values) {
     const stats::MeanInterval m = stats::mean_interval(v);
@@ -92,7 +112,8 @@ nlohmann::json sweep_statistics(const std::vector<nlohmann::json>& summaries) {
   return {{"runs", summaries.size()},
           {"interval", "95 % confidence interval of the mean: Student t with n - 1 degrees of freedom; "
                        "sd is the sample standard deviation over the seeds"},
-          {"figures", figures}};
+          {"figures", figures},
+          {"ends", end_rows}};
 }
 
 SweepOutcome run_sweep(const SweepSpec& spec, store::Store& store, const std::function<void(const std::string&)>& progress) {

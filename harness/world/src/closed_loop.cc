@@ -39,6 +39,22 @@ LoadedWorld mission_world(const std::string& scenario, std::uint32_t seed) {
   return w;
 }
 
+// The kind of object a collision was with, as AttemptRecord::object_kind names it.
+std::string object_kind_name(const Scene& scene, const ObjectInfo& o) {
+  switch (o.kind) {
+    case ObjectKind::kWall: return "wall";
+    case ObjectKind::kFloor: return "floor";
+    case ObjectKind::kCeiling: return "ceiling";
+    case ObjectKind::kBox: return "box";
+    case ObjectKind::kFrame:
+      if (o.frame >= 0 && static_cast<std::size_t>(o.frame) < scene.frames().size()) {
+        return to_string(scene.frames()[static_cast<std::size_t>(o.frame)].kind);
+      }
+      return "frame";
+  }
+  return "?";
+}
+
 }  // namespace
 
 const char* to_string(EndReason r) {
@@ -51,6 +67,16 @@ const char* to_string(EndReason r) {
     case EndReason::kMissionTime: return "mission_time";
   }
   return "?";
+}
+
+const char* flight_state_name(int state) {
+  switch (static_cast<proto::FlightState>(state)) {
+    case proto::FlightState::kExplore: return "EXPLORE";
+    case proto::FlightState::kTrackDoor: return "TRACK_DOOR";
+    case proto::FlightState::kTraverse: return "TRAVERSE";
+    case proto::FlightState::kOffset: return "OFFSET";
+  }
+  return "none";
 }
 
 Scene build_scenario_scene(const std::string& scenario, std::uint32_t seed) {
@@ -130,6 +156,7 @@ void ClosedLoopWorld::begin_attempt(int index) {
   pending_passage_ = -1;
   moving_ = false;
   rec_ = {};
+  last_state_.clear();  // a new attempt resets the board
   rec_.index = index;
   rec_.first_frame = frame_;
   rec_.start = vehicle_->pose();
@@ -137,11 +164,13 @@ void ClosedLoopWorld::begin_attempt(int index) {
   last_room_ = multi_attempt_ ? 0 : room_of(vehicle_->state().position);
 }
 
-void ClosedLoopWorld::end_attempt(EndReason reason, const std::string& object) {
+void ClosedLoopWorld::end_attempt(EndReason reason, const std::string& object, const std::string& object_kind) {
   rec_.reason = reason;
   rec_.end = vehicle_->pose();
   rec_.flight_time_s = flight_s_;
   rec_.object = object;
+  rec_.object_kind = object_kind;
+  rec_.board_state = last_state_;
   out_.flight_time_s += flight_s_;
   switch (reason) {
     case EndReason::kPassage: ++out_.passages; ++rec_.passages; break;
@@ -192,6 +221,7 @@ void ClosedLoopWorld::step(const proto::Result* r) {
   tp.held = held_;
   tp.state = r ? static_cast<int>(r->control.state) : -1;
   if (!r) ++out_.lost_results;
+  if (r) last_state_ = flight_state_name(static_cast<int>(r->control.state));
   rec_.last_frame = frame_;
   attempt_start_ = false;
   rendered_ = false;
@@ -234,18 +264,19 @@ void ClosedLoopWorld::step(const proto::Result* r) {
   if (const auto c = collision(*scene_, b, opt_.vehicle.radius_m)) {
     const FrameObject* f = frame_at(*scene_, c->point);
     if (f && !f->is_door()) {
-      end_attempt(EndReason::kFalseDoor, f->name);
+      end_attempt(EndReason::kFalseDoor, f->name, to_string(f->kind));
+    } else if (c->object >= 0) {
+      const ObjectInfo& hit = scene_->objects()[static_cast<std::size_t>(c->object)];
+      end_attempt(EndReason::kCollision, hit.name, object_kind_name(*scene_, hit));
     } else {
-      const auto& objs = scene_->objects();
-      end_attempt(EndReason::kCollision,
-                  c->object >= 0 ? objs[static_cast<std::size_t>(c->object)].name : std::string());
+      end_attempt(EndReason::kCollision, std::string(), std::string());
     }
     return;
   }
   if (pending_passage_ >= 0) {
     const FrameObject& f = scene_->frames()[static_cast<std::size_t>(pending_passage_)];
     if (std::fabs(dot(b - f.base, f.normal)) > opt_.vehicle.radius_m + f.bar) {
-      end_attempt(EndReason::kPassage, f.name);
+      end_attempt(EndReason::kPassage, f.name, to_string(f.kind));
       return;
     }
   }
@@ -258,9 +289,9 @@ void ClosedLoopWorld::step(const proto::Result* r) {
     if (room != 0) last_room_ = room;
   }
   if (multi_attempt_ && flight_s_ >= mission_.attempt_timeout_s) {
-    end_attempt(EndReason::kTimeout, "");
+    end_attempt(EndReason::kTimeout, "", "");
   } else if (!multi_attempt_ && flight_s_ >= mission_.time_limit_s) {
-    end_attempt(EndReason::kMissionTime, "");
+    end_attempt(EndReason::kMissionTime, "", "");
   }
 }
 

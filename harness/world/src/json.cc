@@ -66,6 +66,8 @@ json outcome_to_json(const MissionOutcome& o) {
                    {"last_frame", a.last_frame},
                    {"flight_time_s", a.flight_time_s},
                    {"object", a.object},
+                   {"object_kind", a.object_kind},
+                   {"board_state", a.board_state},
                    {"passages", a.passages},
                    {"traversals", a.traversals},
                    {"start", pose_json(a.start)},
@@ -112,6 +114,9 @@ MissionOutcome outcome_from_json(const json& j) {
     r.last_frame = a.at("last_frame").get<std::size_t>();
     r.flight_time_s = a.at("flight_time_s").get<double>();
     r.object = a.at("object").get<std::string>();
+    // Runs stored before these two fields existed read back without them.
+    r.object_kind = a.value("object_kind", "");
+    r.board_state = a.value("board_state", "");
     r.passages = a.at("passages").get<int>();
     r.traversals = a.at("traversals").get<int>();
     r.start = pose_from(a.at("start"));

@@ -52,6 +52,8 @@ TEST(ClosedLoop, SteeringByTheTruthPassesTheGate) {
   for (const AttemptRecord& a : o.attempt_log) {
     EXPECT_EQ(a.reason, EndReason::kPassage);
     EXPECT_EQ(a.object, "gate");
+    EXPECT_EQ(a.object_kind, "gate");
+    EXPECT_EQ(a.board_state, "TRACK_DOOR");  // what steer_to reports
     EXPECT_GT(a.end.position.y, kArenaGateY);  // beyond the gate plane
     EXPECT_LT(a.flight_time_s, 12.0);
   }
@@ -64,6 +66,8 @@ TEST(ClosedLoop, SteeringByTheTruthPassesTheGate) {
   EXPECT_EQ(back.passages, 3);
   EXPECT_EQ(back.attempt_log[2].reason, EndReason::kPassage);
   EXPECT_DOUBLE_EQ(back.attempt_log[1].end.position.x, o.attempt_log[1].end.position.x);
+  EXPECT_EQ(back.attempt_log[1].object_kind, "gate");
+  EXPECT_EQ(back.attempt_log[1].board_state, "TRACK_DOOR");
   const Trajectory tr = trajectory_from_json(trajectory_to_json(w.trajectory()));
   ASSERT_EQ(tr.size(), w.trajectory().size());
   EXPECT_DOUBLE_EQ(tr[100].position.y, w.trajectory()[100].position.y);
@@ -148,15 +152,50 @@ TEST(ClosedLoop, FlyingIntoAWallEndsTheAttemptAsACollision) {
   proto::Result r;  // hard left into the side panel / arena
   r.control.state = proto::FlightState::kExplore;
   r.control.turn_rate_rps = 0.35f;
-  while (!w.done()) {
+  for (int i = 0; i < 10; ++i) {
     w.render();
     w.apply(r);
+  }
+  // The board's last word is OFFSET; every result after it is lost (the vehicle keeps turning).
+  r.control.state = proto::FlightState::kOffset;
+  w.render();
+  w.apply(r);
+  while (!w.done()) {
+    w.render();
+    w.apply_lost();
   }
   const MissionOutcome out = w.outcome();
   EXPECT_EQ(out.collisions, 1);
   EXPECT_EQ(out.passages, 0);
   EXPECT_EQ(out.attempt_log[0].reason, EndReason::kCollision);
   EXPECT_FALSE(out.attempt_log[0].object.empty());
+  // The side panel is a box, the arena's walls are walls: either way, named by its kind.
+  const std::string kind = out.attempt_log[0].object_kind;
+  EXPECT_TRUE(kind == "wall" || kind == "box") << kind << " (" << out.attempt_log[0].object << ")";
+  EXPECT_EQ(out.attempt_log[0].board_state, "OFFSET");
+}
+
+TEST(ClosedLoop, EachAttemptRecordsOnlyItsOwnBoardState) {
+  // Attempt 1 steers with results; attempt 2 gets none (the board is silent after its reset).
+  ClosedLoopWorld w("gate", 1, short_gate(2));
+  std::size_t n = 0;
+  while (!w.done() && n++ < 26u * 80) {
+    const ClosedLoopFrame& f = w.render();
+    if (f.attempt == 0) {
+      w.apply(steer_to(f, FrameKind::kGate, proto::FlightState::kTraverse));
+    } else {
+      w.apply_lost();
+    }
+  }
+  const MissionOutcome o = w.outcome();
+  ASSERT_EQ(o.attempt_log.size(), 2u);
+  EXPECT_EQ(o.attempt_log[0].reason, EndReason::kPassage);
+  EXPECT_EQ(o.attempt_log[0].board_state, "TRAVERSE");
+  EXPECT_NE(o.attempt_log[1].reason, EndReason::kPassage);
+  EXPECT_EQ(o.attempt_log[1].board_state, "");
+  if (o.attempt_log[1].reason == EndReason::kTimeout) {
+    EXPECT_EQ(o.attempt_log[1].object_kind, "");
+  }
 }
 
 TEST(ClosedLoop, TwoRoomsCountsTraversalsAndEndsOnAFalseDoor) {
@@ -178,6 +217,8 @@ TEST(ClosedLoop, TwoRoomsCountsTraversalsAndEndsOnAFalseDoor) {
   EXPECT_EQ(out.false_doors, 1);
   EXPECT_EQ(out.end_reason, EndReason::kFalseDoor);
   EXPECT_EQ(out.attempt_log[0].object, "window 2");
+  EXPECT_EQ(out.attempt_log[0].object_kind, "window");
+  EXPECT_EQ(out.attempt_log[0].board_state, "TRACK_DOOR");
 }
 
 TEST(ClosedLoop, SameSeedSameFlight) {

@@ -59,7 +59,9 @@ SweepOutcome run_sweep(const SweepSpec& spec, store::Store& store,
 
 // The statistics of the completed runs' summaries: every numeric figure under "mission" and
 // "door_detection" (the seed itself excepted) and a few run figures, each with n, mean, sd,
-// ci95_lo, ci95_hi (Student t), min and max.
+// ci95_lo, ci95_hi (Student t), min and max; and "ends": how the attempts ended (every entry of
+// mission.attempt_log), one row per (reason, object_kind, board_state) with its count, the most
+// frequent first (ties in that key's order).
 nlohmann::json sweep_statistics(const std::vector<nlohmann::json>& summaries);
 
 }  // namespace stereohil::sweep

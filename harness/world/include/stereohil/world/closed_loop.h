@@ -55,6 +55,9 @@ enum class EndReason : std::uint8_t {
   kMissionTime,    // mission time limit (traversal missions)
 };
 const char* to_string(EndReason r);
+// The name a flight state (proto::FlightState's value) has in attempt records and exports:
+// EXPLORE, TRACK_DOOR, TRAVERSE, OFFSET; "none" for any other value.
+const char* flight_state_name(int state);
 
 struct AttemptRecord {
   int index = 0;
@@ -64,6 +67,12 @@ struct AttemptRecord {
   double flight_time_s = 0;     // flying time (holds excluded)
   Pose start, end;
   std::string object;           // what was passed or hit (object name), empty for timeouts
+  // What kind of thing that was: wall, floor, ceiling, box (furniture, clutter, door leaves, gate
+  // posts) or a frame's kind (open_door, gate, closed_door, window, picture); empty for timeouts.
+  std::string object_kind;
+  // The flight state the board reported in its last result of the attempt (EXPLORE, TRACK_DOOR,
+  // TRAVERSE, OFFSET); empty when no result arrived. Together with the two above: how it ended.
+  std::string board_state;
   int passages = 0;             // door / gate passages in this attempt
   int traversals = 0;           // room-to-room traversals in this attempt (two-rooms)
 };
@@ -156,7 +165,7 @@ class ClosedLoopWorld {
  private:
   void step(const proto::Result* result);
   void begin_attempt(int index);
-  void end_attempt(EndReason reason, const std::string& object);
+  void end_attempt(EndReason reason, const std::string& object, const std::string& object_kind);
   int room_of(Vec3 p) const;
 
   std::string scenario_;
@@ -184,6 +193,7 @@ class ClosedLoopWorld {
   double hold_s_ = 0;
   double flight_s_ = 0;
   AttemptRecord rec_;
+  std::string last_state_;  // the board's last reported flight state (flight_state_name), "" before any
   int pending_passage_ = -1;  // frame index of a door plane just crossed inside its opening
   // Motion blur (from Vehicle::motion_reference) only while the vehicle flies: held in the hand
   // or just re-launched, the camera is still.
