@@ -137,9 +137,12 @@ void mission_lines(const nlohmann::json& mi, const std::function<void(const std:
   if (!mi.contains("attempt_log") || !mi["attempt_log"].is_array()) return;
   for (const auto& a : mi["attempt_log"]) {
     const std::string object = a.value("object", "");
-    line(fmt::format("    attempt {:>2}  {:<12} frames {}..{}, {:.1f} s flying{}{}", integer(a, "index") + 1,
+    const std::string kind = a.value("object_kind", "");
+    const std::string state = a.value("board_state", "");
+    line(fmt::format("    attempt {:>2}  {:<12} frames {}..{}, {:.1f} s flying{}{}{}", integer(a, "index") + 1,
                      a.value("reason", ""), integer(a, "first_frame"), integer(a, "last_frame"), num(a, "flight_time_s"),
-                     object.empty() ? "" : ", " + object,
+                     object.empty() ? "" : ", " + object + (kind.empty() ? "" : " (" + kind + ")"),
+                     state.empty() ? "" : ", board in " + state,
                      integer(a, "traversals") > 0 ? fmt::format(", {} traversals", integer(a, "traversals")) : ""));
   }
 }

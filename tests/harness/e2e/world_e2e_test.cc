@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -75,6 +76,18 @@ TEST_F(WorldE2E, GateScenarioPassesAtLeastThirteenOfFifteen) {
   EXPECT_EQ(m["passages"].get<int>() + m["collisions"].get<int>() + m["false_doors"].get<int>() + m["timeouts"].get<int>(), 15)
       << "every attempt ends one way";
   EXPECT_EQ(nlohmann::json::parse(r.out)["board_resets"], 14) << "a fresh board for every attempt after the first";
+  // `show` says how each attempt ended: what it passed or hit, its kind, the board's last state.
+  const auto shown = stereohil({"show", "last"});
+  ASSERT_EQ(shown.exit_code, 0) << shown.err;
+  int passed = 0, attempts = 0;
+  std::istringstream lines(shown.out);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.find("    attempt ") != 0) continue;
+    ++attempts;
+    if (l.find(" passage ") != std::string::npos && l.find(", gate (gate), board in ") != std::string::npos) ++passed;
+  }
+  EXPECT_EQ(attempts, 15) << shown.out;
+  EXPECT_EQ(passed, m["passages"].get<int>()) << shown.out;
 }
 
 // The paper's flight made 3 room traversals before a false door ended it; the default seed
