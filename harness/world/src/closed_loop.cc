@@ -156,7 +156,6 @@ void ClosedLoopWorld::begin_attempt(int index) {
   pending_passage_ = -1;
   moving_ = false;
   rec_ = {};
-  last_state_.clear();  // a new attempt resets the board
   rec_.index = index;
   rec_.first_frame = frame_;
   rec_.start = vehicle_->pose();
@@ -170,7 +169,6 @@ void ClosedLoopWorld::end_attempt(EndReason reason, const std::string& object, c
   rec_.flight_time_s = flight_s_;
   rec_.object = object;
   rec_.object_kind = object_kind;
-  rec_.board_state = last_state_;
   out_.flight_time_s += flight_s_;
   switch (reason) {
     case EndReason::kPassage: ++out_.passages; ++rec_.passages; break;
@@ -221,7 +219,7 @@ void ClosedLoopWorld::step(const proto::Result* r) {
   tp.held = held_;
   tp.state = r ? static_cast<int>(r->control.state) : -1;
   if (!r) ++out_.lost_results;
-  if (r) last_state_ = flight_state_name(static_cast<int>(r->control.state));
+  if (r) rec_.board_state = flight_state_name(static_cast<int>(r->control.state));  // rec_ is new each attempt
   rec_.last_frame = frame_;
   attempt_start_ = false;
   rendered_ = false;

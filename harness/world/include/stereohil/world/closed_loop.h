@@ -193,7 +193,6 @@ class ClosedLoopWorld {
   double hold_s_ = 0;
   double flight_s_ = 0;
   AttemptRecord rec_;
-  std::string last_state_;  // the board's last reported flight state (flight_state_name), "" before any
   int pending_passage_ = -1;  // frame index of a door plane just crossed inside its opening
   // Motion blur (from Vehicle::motion_reference) only while the vehicle flies: held in the hand
   // or just re-launched, the camera is still.
