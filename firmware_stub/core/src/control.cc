@@ -38,7 +38,6 @@ void Controller::configure(const Params& p) {
   offset_angle_ = p.offset_angle_rad;
   dt_ = p.frame_period_s;
   rate_limit_ = p.max_turn_rate_rps;
-  path_step_ = p.max_turn_rate_rps * p.frame_period_s;
   path_min_ = p.inside_threshold;
   gain_ = p.heading_gain_per_s;
   confirm_frames_ = p.door_confirm_frames;
@@ -62,7 +61,8 @@ void Controller::reset() {
 void Controller::steer_off_path(const PathPoints& path) {
   if (path.left + path.right <= path_min_) return;
   // Points on the left (image x < 64) -> turn right (negative), and vice versa.
-  setpoint_ += path.left > path.right ? -path_step_ : path_step_;
+  const float step = rate_limit_ * dt_;  // the fastest turn's change of heading in one frame
+  setpoint_ += path.left > path.right ? -step : step;
 }
 
 void Controller::follow_door(const proto::Gate& door) {
@@ -96,7 +96,8 @@ proto::ControlOutput Controller::update(bool door_valid, const proto::Gate& door
   // Timed states end at the start of the frame after their last one. A TRAVERSE whose path is
   // blocked in both image halves has a wall across it, not a door post beside it: through the door
   // (or there never was one), obstacles are the droplet's again.
-  if (state_ == FlightState::kTraverse && path.left > path_min_ && path.right > path_min_) {
+  const bool wall_across = state_ == FlightState::kTraverse && path.left > path_min_ && path.right > path_min_;
+  if (wall_across || (state_ == FlightState::kOffset && frames_in_state_ >= offset_frames_)) {
     state_ = FlightState::kExplore;
     frames_in_state_ = 0;
     door_streak_ = 0;
@@ -104,10 +105,6 @@ proto::ControlOutput Controller::update(bool door_valid, const proto::Gate& door
     state_ = FlightState::kOffset;
     frames_in_state_ = 0;
     setpoint_ -= static_cast<float>(droplet.turn_direction) * offset_angle_;
-  } else if (state_ == FlightState::kOffset && frames_in_state_ >= offset_frames_) {
-    state_ = FlightState::kExplore;
-    frames_in_state_ = 0;
-    door_streak_ = 0;
   }
 
   if (state_ == FlightState::kExplore) {

@@ -82,7 +82,6 @@ class Controller {
   float offset_angle_ = 0.785398f;
   float dt_ = 1.0f / 26.0f;
   float rate_limit_ = 1.8f;
-  float path_step_ = 1.8f / 26.0f;
   std::uint16_t path_min_ = 10;
   float gain_ = 2.0f;
   std::uint8_t confirm_frames_ = 3;
