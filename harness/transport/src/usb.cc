@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstring>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -50,18 +51,69 @@ namespace {
 
 // ---- enumeration -------------------------------------------------------------------------------
 
-struct Context {
+// One libusb context for the whole process, made at first use and never exited.
+//
+// A context per open (as this file had) races libusb 1.0.26 itself when a board goes away: a new
+// context is on libusb's list of live contexts from the start of libusb_init, but only takes
+// hot-plug messages once its first scan is done. A device that leaves inside that window is
+// unlinked from the new context's device list with no DEVICE_LEFT message to drop the list's
+// reference (core.c usbi_disconnect_device -> hotplug.c usbi_hotplug_notification returns early
+// while !hotplug_ready), so the libusb_device is leaked. The reconnect path opened a context at
+// exactly that moment (the write that found the board gone), and LeakSanitizer caught it about once
+// in 80 runs of the unplug tests under load (ASAN_OPTIONS=fast_unwind_on_malloc=0 names
+// libusb_init in UsbArrivalWatch's constructor as the allocation's caller). With one context the
+// window is the process's first USB call only. libusb_get_device_list on it first drains pending
+// udev events (linux_udev_hotplug_poll), so a board plugged in since is listed without a rescan.
+//
+// Arrivals are counted here, by one hot-plug callback registered with the context and never
+// deregistered: callbacks run on whichever thread handles the context's events, so a callback
+// owned by a watch could still be running when the watch is destroyed.
+struct UsbContext {
   libusb_context* ctx = nullptr;
-  Context() {
+  bool hotplug = false;
+
+  UsbContext() {
     const int r = libusb_init(&ctx);
     if (r != 0) throw TransportError(std::string("usb: libusb_init: ") + libusb_strerror(r));
+    if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG) == 0) return;
+    hotplug = libusb_hotplug_register_callback(ctx, LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED, LIBUSB_HOTPLUG_NO_FLAGS,
+                                               LIBUSB_HOTPLUG_MATCH_ANY, LIBUSB_HOTPLUG_MATCH_ANY,
+                                               LIBUSB_HOTPLUG_MATCH_ANY, &UsbContext::on_arrival, this,
+                                               nullptr) == LIBUSB_SUCCESS;
   }
-  ~Context() {
-    if (ctx != nullptr) libusb_exit(ctx);
+  UsbContext(const UsbContext&) = delete;
+  UsbContext& operator=(const UsbContext&) = delete;
+
+  // Arrivals so far of devices with this VID/PID.
+  std::uint64_t arrivals(std::uint16_t vid, std::uint16_t pid) {
+    std::lock_guard lock(m_);
+    const auto it = arrivals_.find(key(vid, pid));
+    return it == arrivals_.end() ? 0 : it->second;
   }
-  Context(const Context&) = delete;
-  Context& operator=(const Context&) = delete;
+
+ private:
+  static std::uint32_t key(std::uint16_t vid, std::uint16_t pid) { return std::uint32_t{vid} << 16 | pid; }
+
+  static int LIBUSB_CALL on_arrival(libusb_context*, libusb_device* dev, libusb_hotplug_event, void* self) {
+    auto& c = *static_cast<UsbContext*>(self);
+    libusb_device_descriptor desc{};
+    if (libusb_get_device_descriptor(dev, &desc) == 0) {
+      std::lock_guard lock(c.m_);
+      ++c.arrivals_[key(desc.idVendor, desc.idProduct)];
+    }
+    return 0;  // stay registered
+  }
+
+  std::mutex m_;
+  std::map<std::uint32_t, std::uint64_t> arrivals_;
 };
+
+// Throws TransportError when libusb cannot start (and tries again at the next call).
+UsbContext& usb_context() {
+  // Never destroyed: stream and watch threads may still handle its events while statics go.
+  static UsbContext* const instance = new UsbContext();
+  return *instance;
+}
 
 struct DeviceList {
   libusb_device** list = nullptr;
@@ -166,7 +218,7 @@ using Handler = ByteStream::Handler;
 struct UsbState : std::enable_shared_from_this<UsbState> {
   asio::any_io_executor executor;
   UsbOptions options;
-  libusb_context* ctx = nullptr;
+  libusb_context* ctx = nullptr;  // the process's (usb_context), not this stream's own
   libusb_device_handle* handle = nullptr;
   std::thread events;
   std::atomic<bool> stop_events{false};
@@ -197,7 +249,6 @@ struct UsbState : std::enable_shared_from_this<UsbState> {
       libusb_release_interface(handle, usb::kInterfaceNumber);
       libusb_close(handle);
     }
-    if (ctx != nullptr) libusb_exit(ctx);
   }
 
   static boost::system::error_code error_of(int status) {
@@ -464,51 +515,46 @@ class UsbStream final : public ByteStream {
 // ---- arrivals ---------------------------------------------------------------------------------
 
 struct UsbArrivalWatch::Impl {
-  Context context;
-  libusb_hotplug_callback_handle handle{};
-  bool registered = false;
-  std::atomic<bool> arrived{false};
-  std::atomic<int> stop{0};
+  UsbContext& usb = usb_context();
+  UsbMatch match;
+  std::uint64_t seen = 0;  // arrivals of `match` counted when last asked
+  std::atomic<bool> stop{false};
   std::thread events;
-
-  static int LIBUSB_CALL on_event(libusb_context*, libusb_device*, libusb_hotplug_event event, void* self) {
-    if (event == LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED) static_cast<Impl*>(self)->arrived = true;
-    return 0;  // stay registered
-  }
 };
 
 UsbArrivalWatch::UsbArrivalWatch(const UsbMatch& match) : impl_(std::make_unique<Impl>()) {
-  if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG) == 0) return;
-  const int r = libusb_hotplug_register_callback(
-      impl_->context.ctx, LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED, LIBUSB_HOTPLUG_NO_FLAGS, match.vid, match.pid,
-      LIBUSB_HOTPLUG_MATCH_ANY, &Impl::on_event, impl_.get(), &impl_->handle);
-  if (r != LIBUSB_SUCCESS) return;  // no hot-plug after all: polling it is
-  impl_->registered = true;
+  impl_->match = match;
+  if (!impl_->usb.hotplug) return;  // no hot-plug: the caller polls
+  impl_->seen = impl_->usb.arrivals(match.vid, match.pid);
+  // Hot-plug callbacks run only where the context's events are handled; no stream may be open
+  // while a board is awaited, so the watch handles them itself.
   Impl* impl = impl_.get();
   impl_->events = std::thread([impl] {
-    while (impl->stop.load() == 0) {
+    while (!impl->stop.load()) {
       timeval tv{0, 100000};
-      int completed = 0;
-      libusb_handle_events_timeout_completed(impl->context.ctx, &tv, &completed);
+      libusb_handle_events_timeout_completed(impl->usb.ctx, &tv, nullptr);
     }
   });
 }
 
 UsbArrivalWatch::~UsbArrivalWatch() {
-  if (!impl_->registered) return;
-  impl_->stop = 1;
-  // Deregistering wakes the event thread, which then sees `stop`.
-  libusb_hotplug_deregister_callback(impl_->context.ctx, impl_->handle);
+  if (!impl_->events.joinable()) return;
+  impl_->stop = true;
+  libusb_interrupt_event_handler(impl_->usb.ctx);
   impl_->events.join();
 }
 
-bool UsbArrivalWatch::hotplug() const { return impl_->registered; }
+bool UsbArrivalWatch::hotplug() const { return impl_->usb.hotplug; }
 
-bool UsbArrivalWatch::take_arrival() { return impl_->arrived.exchange(false); }
+bool UsbArrivalWatch::take_arrival() {
+  const std::uint64_t now = impl_->usb.arrivals(impl_->match.vid, impl_->match.pid);
+  const bool arrived = now != impl_->seen;
+  impl_->seen = now;
+  return arrived;
+}
 
 std::vector<UsbBoard> list_usb_boards(const UsbMatch& match) {
-  Context c;
-  DeviceList devices(c.ctx);
+  DeviceList devices(usb_context().ctx);
   std::vector<UsbBoard> boards;
   for (ssize_t i = 0; i < devices.count; ++i) {
     libusb_device* dev = devices.list[i];
@@ -531,8 +577,7 @@ std::unique_ptr<ByteStream> open_usb(asio::io_context& io, const std::string& se
   auto state = std::make_shared<UsbState>();
   state->executor = io.get_executor();
   state->options = options;
-  const int ir = libusb_init(&state->ctx);
-  if (ir != 0) throw TransportError(std::string("usb: libusb_init: ") + libusb_strerror(ir));
+  state->ctx = usb_context().ctx;
 
   // Find the board: by serial, or the only one.
   libusb_device* chosen = nullptr;
