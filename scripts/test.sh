@@ -12,7 +12,7 @@ step_done "ASan build"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}:verify_asan_link_order=0"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 log="$(mktemp)"
-trap 'rm -f "$log" "$log.fuzz"' EXIT
+trap 'rm -f "$log" "$log".*' EXIT
 set +e
 ctest --test-dir build/asan --output-on-failure -j 2 2>&1 | tee "$log"
 ctest_rc=${PIPESTATUS[0]}
@@ -53,7 +53,10 @@ cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DSTEREOHIL_FUZZ=ON -DSTEREOHIL_HOST=OFF -DSTEREOHIL_BENCH=OFF >/dev/null
 fuzz_targets=(fuzz_manifest fuzz_params_json fuzz_legacy_capture fuzz_dataset_formats fuzz_png fuzz_board_endpoint)
 cmake --build build/fuzz --target "${fuzz_targets[@]}" -j 2 >/dev/null
-for target in "${fuzz_targets[@]}"; do
+# One target on its seeds; its log in "$log.$target". Two run at a time, one per core, so each
+# still gets a whole core for its seconds.
+fuzz_one() {
+  local target="$1" corpus name g
   corpus="$(mktemp -d)"
   name="${target#fuzz_}"
   cp tests/fuzz/corpus/"$name"/* "$corpus"/ 2>/dev/null || true
@@ -69,17 +72,30 @@ for target in "${fuzz_targets[@]}"; do
       # A whole host session: HELLO, CONFIGURE, a frame pair, the link counters.
       cat "$g"/hello.bin "$g"/configure.bin "$g"/frame_pair.bin "$g"/link_stats_request.bin > "$corpus"/session.bin 2>/dev/null || true ;;
   esac
-  set +e
-  "build/fuzz/tests/fuzz/$target" -max_total_time="$each_seconds" -print_final_stats=1 "$corpus" >"$log.fuzz" 2>&1
-  fuzz_rc=$?
-  set -e
+  local rc=0
+  "build/fuzz/tests/fuzz/$target" -max_total_time="$each_seconds" -print_final_stats=1 "$corpus" >"$log.$target" 2>&1 || rc=$?
   rm -rf "$corpus"
-  if [ "$fuzz_rc" -ne 0 ]; then
-    tail -n 60 "$log.fuzz"
-    echo "test.sh: $target found a failure (the input is in crash-* in $(pwd))" >&2
-    exit "$fuzz_rc"
-  fi
-  grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log.fuzz" | sed "s/^/$target: /"
+  return "$rc"
+}
+for ((i = 0; i < ${#fuzz_targets[@]}; i += 2)); do
+  pair=("${fuzz_targets[@]:i:2}")
+  pids=()
+  for target in "${pair[@]}"; do
+    fuzz_one "$target" &
+    pids+=($!)
+  done
+  for j in "${!pair[@]}"; do
+    target="${pair[$j]}"
+    fuzz_rc=0
+    wait "${pids[$j]}" || fuzz_rc=$?
+    if [ "$fuzz_rc" -ne 0 ]; then
+      wait  # the other of the pair, so nothing outlives the script
+      tail -n 60 "$log.$target"
+      echo "test.sh: $target found a failure (the input is in crash-* in $(pwd))" >&2
+      exit "$fuzz_rc"
+    fi
+    grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log.$target" | sed "s/^/$target: /"
+  done
 done
 
 step_done "parser fuzzing"
