@@ -357,6 +357,27 @@ TEST_F(UsbTransport, AnArrivalIsSeenThroughHotplugCallbacks) {
   EXPECT_TRUE(client.expect(proto::MsgType::kPong, 5s));
 }
 
+// Arrivals are counted per VID/PID: another product plugged in is not the board coming back.
+// One hot-plug dispatch serves both watches, so once the other product's watch has counted the
+// arrival, the board's watch would have too if it counted other products.
+TEST_F(UsbTransport, AnArrivalOfAnotherProductIsNotTheBoards) {
+  testbed();
+  transport::UsbArrivalWatch boards;  // the board's VID/PID
+  if (!boards.hotplug()) GTEST_SKIP() << "libusb has no hot-plug support here: reconnects poll";
+  VirtualUsbBoardOptions o = fast();
+  o.pid = static_cast<std::uint16_t>(drivers::usb::kDefaultPid + 1);
+  transport::UsbArrivalWatch others(transport::UsbMatch{o.vid, o.pid});
+  auto b = board(o);
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  bool arrived = false;
+  while (!arrived && std::chrono::steady_clock::now() < deadline) {
+    arrived = others.take_arrival();
+    std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_TRUE(arrived) << "the other product's arrival was not seen";
+  EXPECT_FALSE(boards.take_arrival());
+}
+
 TEST_F(UsbTransport, ClosingWithTransfersInFlightReturnsPromptly) {
   auto b = board(fast());
   const auto t0 = std::chrono::steady_clock::now();
