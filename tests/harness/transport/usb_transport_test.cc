@@ -328,28 +328,26 @@ TEST_F(UsbTransport, AnUnpluggedBoardEndsReadsAndWritesAsRemoved) {
   EXPECT_TRUE(transport::list_usb_boards().empty());
 }
 
+// Polls the watch as the reopener does, until an arrival or the time is up.
+bool arrives_within(transport::UsbArrivalWatch& watch, std::chrono::milliseconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (watch.take_arrival()) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
 TEST_F(UsbTransport, AnArrivalIsSeenThroughHotplugCallbacks) {
   testbed();  // first: umockdev redirects udev monitors created once the testbed exists
   transport::UsbArrivalWatch watch;
   if (!watch.hotplug()) GTEST_SKIP() << "libusb has no hot-plug support here: reconnects poll";
   EXPECT_FALSE(watch.take_arrival());
   auto b = board(fast());
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  bool arrived = false;
-  while (!arrived && std::chrono::steady_clock::now() < deadline) {
-    arrived = watch.take_arrival();
-    std::this_thread::sleep_for(10ms);
-  }
-  EXPECT_TRUE(arrived);
+  EXPECT_TRUE(arrives_within(watch, 5s));
   b->unplug();
   b->replug();
-  arrived = false;
-  const auto again = std::chrono::steady_clock::now() + 5s;
-  while (!arrived && std::chrono::steady_clock::now() < again) {
-    arrived = watch.take_arrival();
-    std::this_thread::sleep_for(10ms);
-  }
-  EXPECT_TRUE(arrived) << "no arrival after a replug";
+  EXPECT_TRUE(arrives_within(watch, 5s)) << "no arrival after a replug";
   // And the replugged board answers as a fresh one.
   auto stream = transport::open_usb(io_, b->serial());
   ProtocolClient client(io_, *stream);
@@ -368,13 +366,7 @@ TEST_F(UsbTransport, AnArrivalOfAnotherProductIsNotTheBoards) {
   o.pid = static_cast<std::uint16_t>(drivers::usb::kDefaultPid + 1);
   transport::UsbArrivalWatch others(transport::UsbMatch{o.vid, o.pid});
   auto b = board(o);
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  bool arrived = false;
-  while (!arrived && std::chrono::steady_clock::now() < deadline) {
-    arrived = others.take_arrival();
-    std::this_thread::sleep_for(10ms);
-  }
-  ASSERT_TRUE(arrived) << "the other product's arrival was not seen";
+  ASSERT_TRUE(arrives_within(others, 5s)) << "the other product's arrival was not seen";
   EXPECT_FALSE(boards.take_arrival());
 }
 
