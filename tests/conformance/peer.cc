@@ -408,17 +408,15 @@ void Peer::check_result(const proto::Result& r) {
   require(d.low_texture <= 1, "droplet.low_texture not 0/1");
   require(d.turn_direction == 1 || d.turn_direction == -1, "droplet.turn_direction not +-1");
   require(f(d.turn_rate_rps), "droplet.turn_rate_rps not finite");
+  if (d.phase == proto::DropletPhase::kStraight) require(d.turn_rate_rps == 0.0f, "droplet.turn_rate_rps not 0 in phase straight");
   if (params_) {
-    const float expected = d.phase == proto::DropletPhase::kStraight
-                               ? 0.0f
-                               : static_cast<float>(d.turn_direction) * params_->avoid_rate_rps;
-    require(d.turn_rate_rps == expected, "droplet.turn_rate_rps is not 0 / turn_direction x avoid_rate_rps");
+    require(std::fabs(d.turn_rate_rps) <= params_->max_turn_rate_rps, "|droplet.turn_rate_rps| > max_turn_rate_rps");
   }
   require(d.low_texture == 0 || d.phase == proto::DropletPhase::kAvoiding, "low_texture without avoiding");
   require(std::uint32_t{d.matches_left} + d.matches_right <= r.stereo_matched, "droplet matches > stereo_matched");
   require(d.points_inside <= std::uint32_t{d.matches_left} + d.matches_right, "points_inside > matches");
   require(f(r.control.turn_rate_rps) && f(r.control.heading_setpoint_rad), "control output not finite");
-  if (params_) require(std::fabs(r.control.turn_rate_rps) <= params_->avoid_rate_rps, "|control.turn_rate_rps| > avoid_rate_rps");
+  if (params_) require(std::fabs(r.control.turn_rate_rps) <= params_->max_turn_rate_rps, "|control.turn_rate_rps| > max_turn_rate_rps");
   for (const auto& b : bad) violation("RESULT frame_seq " + std::to_string(r.frame_seq) + ": " + b + " (section 4.6.1)");
 }
 

@@ -292,5 +292,148 @@ TEST(Droplet, PathPointsArePerImageHalfAndOnlyNearTheLine) {
   EXPECT_EQ(g_droplet.path_points().left + g_droplet.path_points().right, 0);
 }
 
+// A hand-made map for the free-gap tests: in each listed column bin, `per_row` matches on each
+// of rows 44..51 (|Y| < 0.1 m out to 4 m: inside the height band) at depth Z.
+struct GapMap {
+  const Params p;
+  double fb16 = p.focal_px * p.baseline_m * kDisparityScale;
+  GapMap() { std::fill(std::begin(g_map.value), std::end(g_map.value), std::uint16_t{0}); }
+  std::uint16_t value_at(double Z) const { return static_cast<std::uint16_t>(std::lround(fb16 / Z)); }
+  void fill(int bin, double Z, int per_row = 4, int row0 = 44, int rows = 8) {
+    for (int v = row0; v < row0 + rows; ++v)
+      for (int k = 0; k < per_row; ++k) g_map.value[v * kWidth + bin * kGapBinPx + 1 + 3 * k] = value_at(Z);
+  }
+  void fill_run(int first, int last, double Z) {
+    for (int b = first; b <= last; ++b) fill(b, Z);
+  }
+  float gap() const {
+    DropletTable t;
+    build_droplet_table(p, &t);
+    return find_free_gap(g_map, t, threshold());
+  }
+  std::uint16_t threshold() const {
+    Droplet d;
+    d.configure(p);
+    return d.gap_threshold();
+  }
+};
+
+constexpr float centre_of(float first_bin, float last_bin) {
+  return 0.5f * (first_bin + last_bin) * kGapBinPx + 0.5f * (kGapBinPx - 1);
+}
+
+TEST(Droplet, FreeGapIsTheWidestRunOfBinsSeenFartherThanTheEscapeCircle) {
+  {
+    GapMap m;
+    // The escape circle's diameter: 2 (0.7 + 0.3) = 2.0 m, f B 16 / 2.0 = 56.1 -> 56.
+    EXPECT_EQ(m.threshold(), 56);
+    m.fill_run(0, kGapBins - 1, 1.0);
+    EXPECT_EQ(m.gap(), kNoGap);  // a wall at 1 m everywhere
+    m.fill_run(5, 6, 4.0);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(5, 6));  // 95.5
+    // A wider run wins over a nearer-the-centre one; a run of one bin is no gap.
+    m.fill_run(1, 3, 4.0);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(1, 3));
+    m.fill(2, 1.0);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(5, 6));
+    m.fill(5, 1.0);
+    EXPECT_EQ(m.gap(), kNoGap);  // bins 1, 3, 6 are free, each alone
+  }
+  {
+    // Of two runs as wide, the one nearer the image centre; just beyond 2 m is free.
+    GapMap m;
+    m.fill_run(0, kGapBins - 1, 1.0);
+    m.fill_run(0, 1, 2.05);
+    m.fill_run(4, 5, 3.0);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(4, 5));
+    // 1.95 m is nearer than the circle's diameter: not free.
+    m.fill(4, 1.95);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(0, 1));
+  }
+  {
+    // Up to kGapNearTolerance near points in a free bin are false matches; one more is an obstacle.
+    GapMap m;
+    m.fill_run(2, 3, 4.0);
+    for (int k = 0; k < kGapNearTolerance; ++k) g_map.value[47 * kWidth + 3 * kGapBinPx + 2 + 3 * k] = m.value_at(0.9);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(2, 3));
+    g_map.value[48 * kWidth + 3 * kGapBinPx + 2] = m.value_at(0.9);
+    EXPECT_EQ(m.gap(), kNoGap);
+  }
+  {
+    // Nothing seen is not free: fewer than kGapMinMatches matches (a texture-poor or too-near
+    // surface), or matches only above the droplet's height band (4 m away on rows 0..7:
+    // Y < -0.55 m, beyond the 0.4 m band).
+    GapMap m;
+    m.fill(2, 4.0, 1, 44, kGapMinMatches - 1);
+    m.fill(3, 4.0, 1, 44, kGapMinMatches - 1);
+    EXPECT_EQ(m.gap(), kNoGap);
+    m.fill(2, 4.0, 1, 44, kGapMinMatches);
+    m.fill(3, 4.0, 1, 44, kGapMinMatches);
+    EXPECT_FLOAT_EQ(m.gap(), centre_of(2, 3));
+    GapMap high;
+    high.fill(2, 4.0, 4, 0, 8);
+    high.fill(3, 4.0, 4, 0, 8);
+    EXPECT_EQ(high.gap(), kNoGap);
+  }
+}
+
+TEST(Droplet, AnOccupiedDropletSteersAtTheFreeGapInsteadOfTheEscapeTurn) {
+  for (const int side : {+1, -1}) {
+    GapMap m;
+    g_droplet.configure(m.p);
+    // A wall at 0.8 m over five bins fills the droplet; three bins on one side see 4 m.
+    const int far0 = side > 0 ? 5 : 0;
+    for (int b = 0; b < kGapBins; ++b) m.fill(b, b >= far0 && b < far0 + 3 ? 4.0 : 0.8);
+    const proto::DropletOutput o = g_droplet.update(g_map);
+    ASSERT_EQ(o.phase, proto::DropletPhase::kAvoiding);
+    ASSERT_EQ(o.low_texture, 0);
+    EXPECT_GT(o.points_inside, m.p.inside_threshold);
+    const float u = centre_of(static_cast<float>(far0), static_cast<float>(far0 + 2));
+    EXPECT_FLOAT_EQ(g_droplet.gap_column(), u);
+    // Gap to the right (u > 63.5): turn right (negative), at heading_gain_per_s x its bearing.
+    const double expected = -m.p.heading_gain_per_s * std::atan((u - 63.5) / m.p.focal_px);
+    EXPECT_NEAR(o.turn_rate_rps, expected, 1e-3) << side;
+    EXPECT_LT(o.turn_rate_rps * static_cast<float>(side), 0.0f) << side;
+    EXPECT_EQ(o.turn_direction, 1);  // the escape turn's side is unchanged
+  }
+  // The rate never exceeds the airframe's fastest turn.
+  GapMap m;
+  Params fast = m.p;
+  fast.heading_gain_per_s = 20.0f;
+  g_droplet.configure(fast);
+  for (int b = 0; b < kGapBins; ++b) m.fill(b, b >= 6 ? 4.0 : 0.8);
+  EXPECT_FLOAT_EQ(g_droplet.update(g_map).turn_rate_rps, -fast.max_turn_rate_rps);
+}
+
+TEST(Droplet, TooLittleTextureIsAnEscapeTurnEvenWithAGap) {
+  GapMap m;
+  g_droplet.configure(m.p);
+  // The left half holds 14 matches (< min_side_matches 15), all far: by themselves a free run of
+  // bins 0 and 1; the right half a near wall.
+  m.fill(0, 4.0, 1, 44, 7);
+  m.fill(1, 4.0, 1, 44, 7);
+  for (int b = 4; b < kGapBins; ++b) m.fill(b, 0.8);
+  const proto::DropletOutput o = g_droplet.update(g_map);
+  ASSERT_EQ(o.low_texture, 1);
+  EXPECT_EQ(g_droplet.gap_column(), kNoGap);
+  EXPECT_FLOAT_EQ(o.turn_rate_rps, m.p.avoid_rate_rps);
+}
+
+TEST(Droplet, FramesSteeredAtAGapAreNoFramesOfABlockedCircle) {
+  GapMap m;
+  g_droplet.configure(m.p);
+  const auto blocked = [&](bool with_gap) {
+    for (int b = 0; b < kGapBins; ++b) m.fill(b, with_gap && b >= 5 ? 4.0 : 0.8);
+    return g_droplet.update(g_map);
+  };
+  for (int k = 0; k < 30; ++k) ASSERT_LT(std::fabs(blocked(true).turn_rate_rps), m.p.max_turn_rate_rps) << k;
+  // The gap closes: the escape turn starts at the nominal rate and escalates 13 frames later.
+  for (int k = 1; k <= 14; ++k) {
+    const proto::DropletOutput o = blocked(false);
+    EXPECT_EQ(g_droplet.gap_column(), kNoGap);
+    EXPECT_FLOAT_EQ(o.turn_rate_rps, k < 13 ? m.p.avoid_rate_rps : m.p.max_turn_rate_rps) << k;
+  }
+}
+
 }  // namespace
 }  // namespace stereohil::core

@@ -91,9 +91,57 @@ void build_path_table(const Params& p, DropletTable* table) {
   }
 }
 
+float find_free_gap(const DisparityMap& map, const DropletTable& band, std::uint16_t near_threshold) {
+  std::uint16_t matches[kGapBins] = {};
+  std::uint16_t near[kGapBins] = {};
+  for (int y = 0; y < kHeight; ++y) {
+    const std::uint16_t* drow = map.value + y * kWidth;
+    const std::uint32_t row_t = band.row[y];
+    for (int b = 0; b < kGapBins; ++b) {
+      for (int x = b * kGapBinPx; x < (b + 1) * kGapBinPx; x += 4) {
+        std::uint32_t w[2];
+        __builtin_memcpy(w, drow + x, 8);
+        if ((w[0] | w[1]) == 0) continue;  // the map is sparse
+        for (int k = 0; k < 4; ++k) {
+          const std::uint32_t d = (w[k >> 1] >> (16 * (k & 1))) & 0xFFFFu;
+          if (d <= row_t) continue;  // no match (d = 0), or above / below the band
+          ++matches[b];
+          if (d > near_threshold) ++near[b];
+        }
+      }
+    }
+  }
+  int best_len = 0;
+  float best_centre = kNoGap;
+  constexpr float kMid = 0.5f * static_cast<float>(kGapBins - 1);
+  for (int b = 0; b < kGapBins;) {
+    const auto free_bin = [&](int i) { return matches[i] >= kGapMinMatches && near[i] <= kGapNearTolerance; };
+    if (!free_bin(b)) {
+      ++b;
+      continue;
+    }
+    int e = b;
+    while (e + 1 < kGapBins && free_bin(e + 1)) ++e;
+    const int len = e - b + 1;
+    const float centre = 0.5f * static_cast<float>(b + e);
+    if (len >= kGapMinBins &&
+        (len > best_len || (len == best_len && fabs_f(centre - kMid) < fabs_f(best_centre - kMid)))) {
+      best_len = len;
+      best_centre = centre;
+    }
+    b = e + 1;
+  }
+  if (best_len == 0) return kNoGap;
+  return best_centre * static_cast<float>(kGapBinPx) + 0.5f * static_cast<float>(kGapBinPx - 1);
+}
+
 void Droplet::configure(const Params& p) {
   build_droplet_table(p, &table_);
   build_path_table(p, &path_table_);
+  const float escape_diameter = 2.0f * (p.speed_mps / p.avoid_rate_rps + p.margin_m);
+  gap_threshold_ = threshold_of_depth(p.focal_px * p.baseline_m * static_cast<float>(kDisparityScale), escape_diameter);
+  gap_gain_ = p.heading_gain_per_s;
+  focal_ = p.focal_px;
   avoid_rate_ = p.avoid_rate_rps;
   max_rate_ = p.max_turn_rate_rps;
   const float half_fov = atan2_f(0.5f * static_cast<float>(kWidth), p.focal_px);
@@ -111,6 +159,7 @@ void Droplet::reset() {
   clear_count_ = 0;
   occupied_streak_ = 0;
   path_ = PathPoints{};
+  gap_column_ = kNoGap;
 }
 
 std::uint16_t Droplet::threshold(int x, int y) const {
@@ -212,11 +261,17 @@ proto::DropletOutput Droplet::update(const DisparityMap& map) {
     }
   }
 
+  gap_column_ = occupied && !low_texture ? find_free_gap(map, table_, gap_threshold_) : kNoGap;
+  if (gap_column_ != kNoGap) occupied_streak_ = 0;
+
   proto::DropletOutput o;
   o.phase = phase_;
   o.turn_direction = dir_;
   const float rate = occupied_streak_ >= escalate_frames_ ? max_rate_ : avoid_rate_;
   o.turn_rate_rps = phase_ == proto::DropletPhase::kStraight ? 0.0f : static_cast<float>(dir_) * rate;
+  if (gap_column_ != kNoGap) {
+    o.turn_rate_rps = clamp_f(-gap_gain_ * atan2_f(gap_column_ - kCx, focal_), -max_rate_, max_rate_);
+  }
   o.low_texture = low_texture ? 1 : 0;
   o.points_inside = static_cast<std::uint16_t>(inside);
   o.matches_left = static_cast<std::uint16_t>(left);

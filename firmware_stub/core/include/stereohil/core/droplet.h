@@ -36,6 +36,17 @@
 // vehicle that the camera never saw), so from that frame on the turn goes at max_turn_rate_rps,
 // the airframe's fastest, whose circle is the smallest there is. Any clear frame ends it.
 //
+// Free gap (issue 14): an occupied droplet (not for lack of texture) first looks for a direction
+// seen free. The map is cut into kGapBins columns of 16 px; a bin is free when it holds at least
+// kGapMinMatches matches within the droplet's height band (|Y| < half_height_m) and at most
+// kGapNearTolerance of them nearer than the escape circle's diameter 2 R (2.0 m by default).
+// The widest run of at least kGapMinBins free bins wins (ties: the one nearer the image centre),
+// and the turn rate steers at its centre column u: -heading_gain_per_s * atan((u - 63.5) / f),
+// limited to max_turn_rate_rps. Only without such a gap does the escape turn fly. A gap frame
+// is no frame of a blocked circle, so it restarts the escalation count. In a corridor or room
+// narrower than the escape circle the circle can never clear, but the way along the corridor or
+// through a door can be seen free (docs/DESIGN.md "Droplet", "Where the core meets its limits").
+//
 // Path points: matches in the tube the vehicle flies when it holds its heading: |X| < margin_m
 // sideways, |Y| < half_height_m, Z < D + R (the droplet's reach). X = (u - 63.5) * B / d and
 // Y = (v - 47.5) * B / d need no division per match: the tube is again max(column[u], row[v])
@@ -78,6 +89,19 @@ struct PathPoints {
 // max(column[u], row[v]).
 void build_path_table(const Params& p, DropletTable* table);
 
+constexpr int kGapBins = 8;
+constexpr int kGapBinPx = kWidth / kGapBins;
+static_assert(kGapBinPx % 4 == 0, "bins are scanned four entries at a time");
+constexpr int kGapMinMatches = 3;     // fewer: nothing is known there (no texture, or nearer than the search reaches)
+constexpr int kGapNearTolerance = 2;  // isolated false matches a free bin may hold
+constexpr int kGapMinBins = 2;        // 32 px = 0.27 rad: 0.55 m at 2 m, the 0.28 m airframe with room
+constexpr float kNoGap = -1.0f;
+
+// Centre column (px, 0..127) of the widest free run of bins, or kNoGap. A match counts when its
+// disparity value is above band.row[y] (inside the droplet's height band; the row half of a
+// droplet table) and is near when above near_threshold.
+float find_free_gap(const DisparityMap& map, const DropletTable& band, std::uint16_t near_threshold);
+
 class Droplet {
  public:
   void configure(const Params& p);  // p must be valid; builds the table, resets the state
@@ -90,6 +114,10 @@ class Droplet {
   PathPoints path_points() const { return path_; }
   // Occupied frames after which the turn escalates to max_turn_rate_rps.
   std::uint16_t escalate_frames() const { return escalate_frames_; }
+  // This frame's free gap (centre column, px) when the droplet steers at one, else kNoGap.
+  float gap_column() const { return gap_column_; }
+  // Disparity value of a point at the escape circle's diameter 2 R: nearer is not free.
+  std::uint16_t gap_threshold() const { return gap_threshold_; }
   // Threshold of pixel (x, y) for the current turn direction.
   std::uint16_t threshold(int x, int y) const;
 
@@ -101,6 +129,10 @@ class Droplet {
   std::uint16_t escalate_frames_ = 13;
   std::uint16_t occupied_streak_ = 0;
   PathPoints path_;
+  float gap_column_ = kNoGap;
+  std::uint16_t gap_threshold_ = 0;
+  float gap_gain_ = 2.0f;
+  float focal_ = 116.9f;
   std::uint16_t inside_threshold_ = 0;
   std::uint16_t min_side_matches_ = 0;
   std::uint8_t clear_frames_ = 0;
