@@ -1,8 +1,8 @@
 // `stereohil overlay RUN -o DIR [--frames A..B]`: a stored run's frames as the board saw them, with
 // what it answered drawn on them (harness/overlay). The frames are brought back from the run's
 // source (harness/replay: re-opened and hash-checked, or a closed-loop flight reconstructed);
-// stereo and the droplet are recomputed from them with the run's configuration, and the counts
-// are compared with what the board reported.
+// stereo and the droplet (its inside points and free gap) are recomputed from them with the run's
+// configuration, and the counts and the gap's turn rate are compared with what the board reported.
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -75,8 +75,8 @@ int overlay_command(const std::string& db_path, const OverlayArgs& args) {
 
   auto map = std::make_unique<core::DisparityMap>();
   auto ws = std::make_unique<core::StereoWorkspace>();
-  auto table = std::make_unique<core::DropletTable>();
-  core::build_droplet_table(params, table.get());
+  auto droplet = std::make_unique<core::Droplet>();
+  droplet->configure(params);
   std::size_t written = 0, differ = 0;
   nlohmann::json files = nlohmann::json::array();
   for (const std::int64_t seq : seqs) {
@@ -92,8 +92,12 @@ int overlay_command(const std::string& db_path, const OverlayArgs& args) {
     overlay::FrameView view;
     view.left = pair->left.data();
     view.map = map.get();
-    view.droplet = table.get();
+    view.droplet = &droplet->table();
     view.turn_direction = c != nullptr && c->turn_direction < 0 ? -1 : 1;
+    // The board searched for a free gap where it reported an occupied droplet with texture enough.
+    const bool searched = c != nullptr && c->droplet_phase == static_cast<int>(proto::DropletPhase::kAvoiding) && !c->low_texture;
+    const float gap = searched ? core::find_free_gap(*map, droplet->table(), droplet->gap_threshold()) : core::kNoGap;
+    if (gap != core::kNoGap) view.gap_column = gap;
     view.max_disparity_px = params.min_disparity + params.disparity_range - 1;
     for (const auto* g : run.gates_of(seq)) view.gates.push_back(gate_of(*g));
     if (const auto* d = run.door_of(seq)) view.door = gate_of(*d);
@@ -111,12 +115,15 @@ int overlay_command(const std::string& db_path, const OverlayArgs& args) {
     cv::Mat img = overlay::frame_overlay(view, &n);
     // The recomputation must agree with the board (same frames, same core): say so when not.
     const bool same = !answered || (fr->matched == static_cast<int>(st.matched) &&
-                                    (c == nullptr || c->points_inside == static_cast<int>(n.inside)));
+                                    (c == nullptr || c->points_inside == static_cast<int>(n.inside)) &&
+                                    (gap == core::kNoGap ||
+                                     static_cast<float>(c->droplet_turn_rate) == droplet->gap_turn_rate(gap)));
     if (!same) ++differ;
     const std::string name = fmt::format("frame_{:06d}.png", seq);
     const std::string path = (std::filesystem::path(args.out) / name).string();
     if (!cv::imwrite(path, img)) throw InputError(path + ": cannot write the PNG");
     files.push_back({{"frame_seq", seq}, {"file", path}, {"matched", st.matched}, {"inside_droplet", n.inside},
+                     {"free_gap_column", view.gap_column ? nlohmann::json(*view.gap_column) : nlohmann::json(nullptr)},
                      {"board_matched", answered ? nlohmann::json(fr->matched) : nlohmann::json(nullptr)},
                      {"agrees_with_board", same}});
     ++written;

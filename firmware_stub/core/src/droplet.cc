@@ -162,6 +162,10 @@ void Droplet::reset() {
   gap_column_ = kNoGap;
 }
 
+float Droplet::gap_turn_rate(float column) const {
+  return clamp_f(-gap_gain_ * atan2_f(column - kCx, focal_), -max_rate_, max_rate_);
+}
+
 std::uint16_t Droplet::threshold(int x, int y) const {
   const int tx = dir_ >= 0 ? x : kWidth - 1 - x;
   return table_.at(tx, y);
@@ -270,7 +274,7 @@ proto::DropletOutput Droplet::update(const DisparityMap& map) {
   const float rate = occupied_streak_ >= escalate_frames_ ? max_rate_ : avoid_rate_;
   o.turn_rate_rps = phase_ == proto::DropletPhase::kStraight ? 0.0f : static_cast<float>(dir_) * rate;
   if (gap_column_ != kNoGap) {
-    o.turn_rate_rps = clamp_f(-gap_gain_ * atan2_f(gap_column_ - kCx, focal_), -max_rate_, max_rate_);
+    o.turn_rate_rps = gap_turn_rate(gap_column_);
   }
   o.low_texture = low_texture ? 1 : 0;
   o.points_inside = static_cast<std::uint16_t>(inside);

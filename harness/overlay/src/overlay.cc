@@ -96,6 +96,11 @@ cv::Mat frame_overlay(const FrameView& v, OverlayCounts* counts) {
       }
     }
   }
+  if (v.gap_column) {
+    const cv::Point top = at(*v.gap_column, -0.5), bottom = at(*v.gap_column, core::kHeight - 0.5);
+    cv::line(left, top, bottom, colour::kBlue, 2, cv::LINE_AA);
+    text(left, "free gap", top + cv::Point(4, 30), colour::kBlue);
+  }
   for (const auto& t : v.truth) {
     std::vector<cv::Point> pts;
     for (const auto& c : t.corners) pts.push_back(at(c[0], c[1]));
@@ -125,6 +130,7 @@ cv::Mat frame_overlay(const FrameView& v, OverlayCounts* counts) {
   item(colour::kGreen, "door");
   item(colour::kYellow, "true door");
   item(colour::kVermillion, "inside droplet");
+  item(colour::kBlue, "free gap");
   if (v.map != nullptr) {
     cv::putText(legend, fmt::format("{} matches, {} inside the droplet", n.matched, n.inside), {6, 38},
                 cv::FONT_HERSHEY_SIMPLEX, 0.38, colour::kBlack, 1, cv::LINE_AA);

@@ -268,6 +268,35 @@ TEST_F(Views, CsvAndJsonExportsHoldEveryRow) {
   EXPECT_EQ(stereohil({"export", "last", "--format", "xml"}).exit_code, 2);
 }
 
+TEST_F(Views, OverlayDrawsTheFreeGapTheBoardSteeredAt) {
+  // Building seed 9 meets a door post beside a far wall within its first 3 s: the droplet is
+  // occupied and steers at the free gap beyond (docs/DESIGN.md "Droplet").
+  ASSERT_EQ(stereohil({"run", "--board", "stub", "--source", "closed-loop:building,seed=9", "--frames", "80"}).exit_code, 0);
+  const auto o = json_of({"overlay", "last", "-o", (dir_ / "gap").string(), "--frames", "0..79", "--json"});
+  ASSERT_EQ(o["frames"].size(), 80u);
+  // The recomputed gap gives the turn rate the board reported on every frame it steered at one.
+  EXPECT_EQ(o["disagreements"], 0);
+  int gap_frames = 0;
+  for (const auto& f : o["frames"]) {
+    if (f["free_gap_column"].is_null()) continue;
+    ++gap_frames;
+    const double u = f["free_gap_column"].get<double>();
+    ASSERT_GE(u, 0.0);
+    ASSERT_LT(u, 128.0);
+    // The gap's line in the frame (below the two header lines): the overlay's blue, down the column.
+    const cv::Mat img = cv::imread(f["file"].get<std::string>());
+    ASSERT_FALSE(img.empty());
+    const int x = static_cast<int>(std::lround((u + 0.5) * 4)), header = 2 * 20 + 8;
+    int blue = 0;
+    for (int y = header + 40; y < header + 96 * 4; ++y) {
+      const cv::Vec3b c = img.at<cv::Vec3b>(y, x);
+      blue += std::abs(c[0] - 178) + std::abs(c[1] - 114) + std::abs(c[2] - 0) < 30;
+    }
+    EXPECT_GT(blue, 300) << "frame " << f["frame_seq"] << " column " << x;
+  }
+  EXPECT_GE(gap_frames, 5);
+}
+
 TEST_F(Views, OverlayRefusesARecordingThatChangedSinceTheRun) {
   const fs::path rec = dir_ / "rec";
   fs::copy(kSource / "recordings" / "aloe-pan", rec, fs::copy_options::recursive);

@@ -118,6 +118,8 @@ class Droplet {
   float gap_column() const { return gap_column_; }
   // Disparity value of a point at the escape circle's diameter 2 R: nearer is not free.
   std::uint16_t gap_threshold() const { return gap_threshold_; }
+  // The turn rate that steers at a free gap centred on `column` (px).
+  float gap_turn_rate(float column) const;
   // Threshold of pixel (x, y) for the current turn direction.
   std::uint16_t threshold(int x, int y) const;
 

@@ -1,6 +1,7 @@
 // What the board saw and answered, as images: the left frame with the gates it found (numbered
 // as in the JSON, 0-based), the door it chose (centre and fitness), the true door where the
-// source knows it, the droplet's obstacle pixels (matches inside the droplet), and beside it the
+// source knows it, the droplet's obstacle pixels (matches inside the droplet) and the free gap it
+// steered at, and beside it the
 // disparity map colour-mapped with a scale bar. Colours are Okabe & Ito's colour-blind-safe set.
 #pragma once
 #include <array>
@@ -33,6 +34,7 @@ struct FrameView {
   const core::DisparityMap* map = nullptr;
   const core::DropletTable* droplet = nullptr;  // nullptr: no obstacle pixels drawn
   int turn_direction = 1;               // selects the droplet's side (+1 left)
+  std::optional<double> gap_column;     // the free gap the droplet steered at (px), drawn as a line
   double max_disparity_px = core::kMaxDisparityRange - 1;  // top of the colour scale
   std::vector<proto::Gate> gates;       // as the result listed them
   std::optional<proto::Gate> door;
