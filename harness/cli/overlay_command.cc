@@ -94,7 +94,8 @@ int overlay_command(const std::string& db_path, const OverlayArgs& args) {
     view.map = map.get();
     view.droplet = &droplet->table();
     view.turn_direction = c != nullptr && c->turn_direction < 0 ? -1 : 1;
-    // The board searched for a free gap where it reported an occupied droplet with texture enough.
+    // The board searched for a free gap where it reported an occupied droplet (phase avoiding is
+    // an occupied frame) with texture enough.
     const bool searched = c != nullptr && c->droplet_phase == static_cast<int>(proto::DropletPhase::kAvoiding) && !c->low_texture;
     const float gap = searched ? core::find_free_gap(*map, droplet->table(), droplet->gap_threshold()) : core::kNoGap;
     if (gap != core::kNoGap) view.gap_column = gap;

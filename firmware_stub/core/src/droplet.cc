@@ -111,11 +111,11 @@ float find_free_gap(const DisparityMap& map, const DropletTable& band, std::uint
       }
     }
   }
+  const auto free_bin = [&](int i) { return matches[i] >= kGapMinMatches && near[i] <= kGapNearTolerance; };
   int best_len = 0;
   float best_centre = kNoGap;
   constexpr float kMid = 0.5f * static_cast<float>(kGapBins - 1);
   for (int b = 0; b < kGapBins;) {
-    const auto free_bin = [&](int i) { return matches[i] >= kGapMinMatches && near[i] <= kGapNearTolerance; };
     if (!free_bin(b)) {
       ++b;
       continue;

@@ -1,8 +1,8 @@
 // What the board saw and answered, as images: the left frame with the gates it found (numbered
 // as in the JSON, 0-based), the door it chose (centre and fitness), the true door where the
 // source knows it, the droplet's obstacle pixels (matches inside the droplet) and the free gap it
-// steered at, and beside it the
-// disparity map colour-mapped with a scale bar. Colours are Okabe & Ito's colour-blind-safe set.
+// steered at, and beside it the disparity map colour-mapped with a scale bar. Colours are Okabe &
+// Ito's colour-blind-safe set.
 #pragma once
 #include <array>
 #include <cstdint>
